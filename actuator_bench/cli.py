@@ -1,0 +1,157 @@
+"""``actuator-bench``: run a scenario, probe the plant.
+
+Exit status: 0 success; 2 bad input (one line on stderr naming key, value and what is allowed);
+3 the simulation diverged (one line saying when and where; what was recorded is still written).
+
+Examples::
+
+    actuator-bench run paper_simulation --out runs/paper
+    actuator-bench run my.yaml --set plant.backlash.half_width=0.02 --set controller.kp=20
+    actuator-bench probe friction paper_simulation --out runs/probe
+    actuator-bench probe backlash paper_simulation --out runs/probe
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+from .errors import ScenarioError, SimulationDiverged
+from .scenario import Scenario, builtin_names, load_scenario
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3
+
+
+class _ArgumentParser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (argparse's default prints usage too)
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+class Progress:
+    """A text progress bar on stderr, shown only on a terminal and only once a run takes > 2 s."""
+
+    def __init__(self, label: str, stream=None, delay: float = 2.0) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self.delay = delay
+        self.last = 0.0
+        self.shown = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.t0 < self.delay or (now - self.last < 0.2 and done < total):
+            return
+        self.last = now
+        frac = done / total if total else 1.0
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r{self.label} [{bar:<30}] {frac * 100:5.1f}% {now - self.t0:5.1f}s")
+        self.stream.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _ArgumentParser(prog="actuator-bench", description="MuJoCo testbench for friction- and backlash-compensating control.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_ArgumentParser)
+
+    def scenario_args(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("scenario", help=f"a YAML file or a built-in name ({', '.join(builtin_names())})")
+        sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario key (dotted, YAML-parsed value); repeatable")
+
+    r = sub.add_parser("run", help="simulate a scenario; write scenario.yaml, traces.npz, metrics.json")
+    scenario_args(r)
+    r.add_argument("--out", type=Path, default=None, help="output directory (default runs/<scenario name>)")
+
+    pr = sub.add_parser("probe", help="measure friction or backlash through the physics")
+    pr.add_argument("what", choices=("friction", "backlash"))
+    scenario_args(pr)
+    pr.add_argument("--out", type=Path, default=None, help="output directory (default runs/probe_<what>)")
+    return p
+
+
+def _load(args: argparse.Namespace) -> Scenario:
+    return load_scenario(args.scenario, args.overrides)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .runner import run_scenario, write_run
+
+    sc = _load(args)
+    out = args.out or Path("runs") / sc.name
+    bar = Progress(f"run {sc.name}")
+    try:
+        res = run_scenario(sc, progress=bar)
+    finally:
+        bar.close()
+    write_run(res, out)
+    m = res.metrics
+    if res.diverged is not None:
+        sys.stderr.write(f"actuator-bench: {res.diverged}; kept {m['control_steps']} samples in {out}\n")
+        return EXIT_DIVERGED
+    print(f"{sc.name}: rms_error {m['rms_error']:.6g} rad, max_error {m['max_error']:.6g} rad, "
+          f"u_rms {m['u_rms']:.6g} N*m, {m['steps']} steps in {m['wall_time_s']:.3f} s "
+          f"({m['realtime_factor']:.1f}x real time) -> {out}")
+    return EXIT_OK
+
+
+def _cmd_probe(args: argparse.Namespace) -> int:
+    from .probes import probe_backlash, probe_friction
+
+    sc = _load(args)
+    out = args.out or Path("runs") / f"probe_{args.what}"
+    out.mkdir(parents=True, exist_ok=True)
+    if args.what == "friction":
+        res = probe_friction(sc)
+        res.write_csv(out / "friction.csv")
+        summary = {"worst_error_rel_breakaway": res.worst_error_rel, "breakaway_measured": res.breakaway_measured,
+                   "breakaway_model": res.breakaway_model, "creep_displacement_90": res.creep_displacement_90,
+                   "creep_velocity_90": res.creep_velocity_90, "slide_displacement_110": res.slide_displacement_110}
+    else:
+        res = probe_backlash(sc)
+        res.write_csv(out / "backlash.csv")
+        summary = {"worst_error_rel_outside": res.worst_error_rel, "worst_inside_rel_Kj0": res.worst_inside_rel,
+                   "stiffness": res.stiffness, "half_width": res.half_width}
+    (out / f"{args.what}_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "scenario.yaml").write_text(sc.to_yaml())
+    print(res.summary())
+    print(f"-> {out / (args.what + '.csv')}")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _cmd_run(args)
+        if args.command == "probe":
+            return _cmd_probe(args)
+    except ScenarioError as exc:
+        sys.stderr.write(f"actuator-bench: error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except SimulationDiverged as exc:  # pragma: no cover - run handles it; probes should not diverge
+        sys.stderr.write(f"actuator-bench: {exc}\n")
+        return EXIT_DIVERGED
+    except OSError as exc:
+        sys.stderr.write(f"actuator-bench: error: {exc.filename or ''}: {exc.strerror or exc}\n")
+        return EXIT_BAD_INPUT
+    raise AssertionError(args.command)  # pragma: no cover
+
+
+def entry() -> None:
+    """Console-script wrapper."""
+    raise SystemExit(main())

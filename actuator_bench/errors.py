@@ -1,0 +1,38 @@
+"""Exceptions raised by actuator-bench.
+
+Every error that a user can cause carries the offending key, the value it had and what is allowed, so
+the CLI can print one line and exit with status 2. They subclass built-ins (``ValueError``,
+``RuntimeError``) so library callers can catch them the usual way.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class ScenarioError(ValueError):
+    """A scenario key has a value outside what is allowed.
+
+    >>> str(ScenarioError("sim.timestep", -1.0, "a finite number > 0"))
+    "sim.timestep: expected a finite number > 0, got -1.0"
+    """
+
+    def __init__(self, key: str, value: Any, expected: str) -> None:
+        self.key = key
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{key}: expected {expected}, got {value!r}")
+
+
+class SimulationDiverged(RuntimeError):
+    """The physics produced a non-finite state or a MuJoCo warning.
+
+    ``time`` [s] and ``step`` (control step index) say where; ``reason`` says what. The runner keeps
+    the samples recorded before this point.
+    """
+
+    def __init__(self, time: float, step: int, reason: str) -> None:
+        self.time = time
+        self.step = step
+        self.reason = reason
+        super().__init__(f"simulation diverged at t={time:.6f} s (control step {step}): {reason}")

@@ -1,0 +1,112 @@
+"""The plant: one MjData stepped one control period at a time; passive Stribeck term; truth.
+
+The plant owns the physics. Each physics substep it applies the continuous Stribeck part of eq (2)
+as a generalized force on the reducer joint (MuJoCo's frictionloss and damping carry the breakaway
+and viscous parts). It splits an output-shaft torque command evenly over the motors (each motor's
+control is its motor-side torque, clipped by MuJoCo at its ``ctrlrange``) and reads the true signals
+from what MuJoCo computed. Nothing here reaches the controller except through the sensors.
+
+Sign conventions (output shaft):
+  ``friction_true`` = F of eq (1)/(2): the friction torque the physics applied, positive when it
+      opposes positive motion (sum of the frictionloss constraint force, the joint damper and the
+      Stribeck term, negated);
+  ``torque_transmitted`` = C of eq (3): minus the backlash limit force on the slack joint, so that
+      outside the dead zone C = K*(dtheta - j0*sign(dtheta)) and -C accelerates the load.
+
+Example
+-------
+>>> from actuator_bench.scenario import load_scenario
+>>> from actuator_bench.model import build_model
+>>> p = Plant(build_model(load_scenario("paper_simulation")), load_scenario("paper_simulation"))
+>>> p.set_command(5.0); p.advance(); p.warnings()
+0
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from .laws import stribeck_passive
+from .model import BuiltModel
+from .scenario import Scenario
+
+
+class Plant:
+    """Steps the actuator; all angles [rad], velocities [rad/s], torques [N*m] output side."""
+
+    def __init__(self, built: BuiltModel, sc: Scenario) -> None:
+        self.built = built
+        self.m = built.model
+        self.d = mujoco.MjData(self.m)
+        self.substeps = sc.sim.substeps
+        self.gear = sc.plant.gear_ratio
+        self.n_motors = sc.plant.motors.count
+        self.stiction = sc.plant.friction.stiction
+        self.stribeck = sc.plant.friction.stribeck
+        self.ir = built.dof_reducer
+        self.isl = built.dof_slack
+        self.qr = int(self.m.jnt_qposadr[self.m.joint("reducer").id])
+        self.qs = int(self.m.jnt_qposadr[self.m.joint("slack").id])
+        ids = list(built.motor_ids)
+        self._motor_slice = slice(min(ids), max(ids) + 1) if ids == list(range(min(ids), max(ids) + 1)) else None
+        self._motor_ids = np.array(ids, dtype=int)
+        # forces computed at the start of the last control period (state at t_k)
+        self.friction_true = 0.0
+        self.torque_transmitted = 0.0
+        self.u_applied = 0.0
+        self.stribeck_torque = 0.0
+
+    # ---------------------------------------------------------------- commands
+    def set_command(self, u_output: float) -> None:
+        """Split an output-shaft torque [N*m] evenly over the motors (motor side: / (gear * count))."""
+        per_motor = u_output / (self.gear * self.n_motors)
+        if self._motor_slice is not None:
+            self.d.ctrl[self._motor_slice] = per_motor
+        else:
+            self.d.ctrl[self._motor_ids] = per_motor
+
+    # ---------------------------------------------------------------- stepping
+    def advance(self) -> None:
+        """One control period: ``substeps`` physics steps with the Stribeck term updated each step."""
+        m, d, ir = self.m, self.d, self.ir
+        qvel, qfrc_applied = d.qvel, d.qfrc_applied
+        for i in range(self.substeps):
+            qfrc_applied[ir] = stribeck_passive(qvel[ir], self.stiction, self.stribeck)
+            mujoco.mj_step(m, d)
+            if i == 0:
+                # forces of the first substep were computed from the state at t_k
+                self.stribeck_torque = qfrc_applied[ir]
+                self.friction_true = -(d.qfrc_constraint[ir] + d.qfrc_damper[ir] + qfrc_applied[ir])
+                self.torque_transmitted = -d.qfrc_constraint[self.isl]
+                self.u_applied = d.qfrc_actuator[ir]
+
+    def step_physics(self) -> None:
+        """One physics step (probes): the Stribeck term applied, no force bookkeeping."""
+        self.d.qfrc_applied[self.ir] = stribeck_passive(self.d.qvel[self.ir], self.stiction, self.stribeck)
+        mujoco.mj_step(self.m, self.d)
+
+    # ---------------------------------------------------------------- truth
+    def state(self) -> tuple[float, float, float, float]:
+        """(theta_reducer, omega_reducer, delta_theta, delta_omega) [rad, rad/s]."""
+        q, v = self.d.qpos, self.d.qvel
+        return q[self.qr], v[self.ir], q[self.qs], v[self.isl]
+
+    def warnings(self) -> int:
+        """Total count of MuJoCo warnings raised so far in this MjData."""
+        return int(sum(w.number for w in self.d.warning))
+
+    def warning_text(self) -> str:
+        """Names of the MuJoCo warnings raised so far, e.g. 'mjWARN_BADQACC x1'."""
+        out = []
+        for i, w in enumerate(self.d.warning):
+            if w.number:
+                out.append(f"{mujoco.mjtWarning(i).name} x{w.number} (info {w.lastinfo})")
+        return ", ".join(out)
+
+    def finite(self) -> bool:
+        """True while position and velocity are finite."""
+        q, v = self.d.qpos, self.d.qvel
+        return math.isfinite(q[0] + q[-1] + v[0] + v[-1] + q[self.qs] + v[self.isl])

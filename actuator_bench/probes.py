@@ -1,0 +1,201 @@
+"""Probes: measure friction and backlash *through the physics*, against the paper's reference models.
+
+``friction``: the friction-probe variant of the model (a velocity servo on the reducer joint) holds
+each velocity of a log-spaced sweep (both signs) until steady; the servo's mean torque over the last
+window is the friction the physics produces (the load rides inside the play, so it transmits
+nothing). Then a slow motor-torque ramp from rest finds the breakaway torque, and two 2 s holds at
+90 % and 110 % of the nominal breakaway measure creep and sliding. This is the paper's Fig. 1-right.
+
+``backlash``: the backlash-probe variant (output gear held by a stiff servo, a spring servo on the
+slack joint) sweeps delta_theta quasi-statically over +-3 j0; the limit constraint force is the
+transmitted torque C. This is the paper's Fig. 3-left.
+
+The model columns are eq (2) and section II.C evaluated at the *measured* velocity / delta_theta.
+
+Example
+-------
+>>> from actuator_bench.scenario import load_scenario
+>>> res = probe_backlash(load_scenario("paper_simulation"), points=9)
+>>> res.worst_error_rel < 0.02
+True
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .laws import dead_zone_torque, tustin_friction
+from .model import build_model
+from .plant import Plant
+from .scenario import Scenario
+
+#: velocity threshold that marks breakaway during the torque ramp [rad/s]
+BREAKAWAY_VELOCITY = 1e-5
+
+
+@dataclass
+class FrictionProbe:
+    """Friction sweep and breakaway: arrays [rad/s], [N*m]; errors relative to the breakaway."""
+
+    omega: np.ndarray
+    torque_measured: np.ndarray
+    torque_model: np.ndarray
+    breakaway_measured: float
+    breakaway_model: float
+    creep_displacement_90: float
+    creep_velocity_90: float
+    slide_displacement_110: float
+    worst_error_rel: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.worst_error_rel = float(np.max(np.abs(self.torque_measured - self.torque_model)) / self.breakaway_model)
+
+    def write_csv(self, path: Path) -> None:
+        """``friction.csv`` with header ``omega,torque_measured,torque_model``."""
+        _write_csv(path, ("omega", "torque_measured", "torque_model"),
+                   (self.omega, self.torque_measured, self.torque_model))
+
+    def summary(self) -> str:
+        return (f"friction: worst |measured - eq (2)| = {self.worst_error_rel * 100:.3f} % of breakaway "
+                f"over {self.omega.size} velocities in [{np.min(np.abs(self.omega)):.3g}, {np.max(np.abs(self.omega)):.3g}] rad/s; "
+                f"breakaway measured {self.breakaway_measured:.4f} N*m vs alpha0+alpha1 = {self.breakaway_model:.4f} N*m; "
+                f"90 % hold for 2 s moved {self.creep_displacement_90:.3g} rad (end velocity {self.creep_velocity_90:.3g} rad/s); "
+                f"110 % moved {self.slide_displacement_110:.3g} rad")
+
+
+@dataclass
+class BacklashProbe:
+    """Quasi-static transmitted torque against delta_theta: [rad], [N*m]."""
+
+    delta_theta: np.ndarray
+    torque_measured: np.ndarray
+    torque_model: np.ndarray
+    half_width: float
+    stiffness: float
+    worst_error_rel: float = field(init=False)
+    worst_inside_rel: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        d, j0, K = self.delta_theta, self.half_width, self.stiffness
+        inside = np.abs(d) < 0.95 * j0
+        outside = np.abs(d) > 1.05 * j0
+        self.worst_inside_rel = float(np.max(np.abs(self.torque_measured[inside]), initial=0.0) / (K * j0))
+        rel = np.abs(self.torque_measured[outside] - self.torque_model[outside]) / np.abs(self.torque_model[outside])
+        self.worst_error_rel = float(np.max(rel, initial=0.0))
+
+    def write_csv(self, path: Path) -> None:
+        """``backlash.csv`` with header ``delta_theta,torque_measured,torque_model``."""
+        _write_csv(path, ("delta_theta", "torque_measured", "torque_model"),
+                   (self.delta_theta, self.torque_measured, self.torque_model))
+
+    def summary(self) -> str:
+        return (f"backlash: inside |dtheta| < 0.95 j0 the worst |C| = {self.worst_inside_rel * 100:.3f} % of K*j0; "
+                f"outside 1.05 j0 the worst |C - K(dtheta - j0 sign)| = {self.worst_error_rel * 100:.3f} % "
+                f"(K = {self.stiffness:g} N*m/rad, j0 = {self.half_width:g} rad, {self.delta_theta.size} points)")
+
+
+def _write_csv(path: Path, header: tuple[str, ...], cols: tuple[np.ndarray, ...]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in zip(*cols):
+            w.writerow([repr(float(x)) for x in row])
+
+
+def sweep_velocities(points_per_decade: int = 3, lo: float = 1e-3, hi: float = 10.0) -> np.ndarray:
+    """Log-spaced velocities lo..hi [rad/s], both signs, negative first."""
+    n = int(round(np.log10(hi / lo) * points_per_decade)) + 1
+    pos = np.logspace(np.log10(lo), np.log10(hi), n)
+    return np.concatenate([-pos[::-1], pos])
+
+
+def _hold(plant: Plant, torque_output: float, seconds: float) -> tuple[float, float]:
+    """Apply a constant output torque from rest for ``seconds``; (displacement [rad], end velocity [rad/s])."""
+    mujoco.mj_resetData(plant.m, plant.d)
+    plant.set_command(torque_output)
+    n = int(round(seconds / plant.m.opt.timestep))
+    q0 = plant.d.qpos[plant.qr]
+    for _ in range(n):
+        plant.step_physics()
+    return float(plant.d.qpos[plant.qr] - q0), float(plant.d.qvel[plant.ir])
+
+
+def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float = 0.3,
+                   window: float = 0.1, ramp_time: float = 20.0) -> FrictionProbe:
+    """Measure eq (2) through the physics (see module doc). Times [s]."""
+    built = build_model(sc, "friction_probe")
+    plant = Plant(built, sc)
+    m, d = plant.m, plant.d
+    f = sc.plant.friction
+    dt = m.opt.timestep
+    probe = built.probe_actuator
+    n_settle, n_win = int(round(settle_time / dt)), int(round(window / dt))
+    omegas, measured = [], []
+    for w_ref in sweep_velocities(points_per_decade):
+        mujoco.mj_resetData(m, d)
+        d.qvel[plant.ir] = w_ref          # start at speed; the load rides along inside the play
+        d.qvel[plant.isl] = 0.0
+        d.ctrl[probe] = w_ref
+        for _ in range(n_settle):
+            plant.step_physics()
+        tq, om = 0.0, 0.0
+        for _ in range(n_win):
+            plant.step_physics()
+            tq += d.actuator_force[probe]
+            om += d.qvel[plant.ir]
+        omegas.append(om / n_win)
+        measured.append(tq / n_win)
+    omega = np.array(omegas)
+    torque_measured = np.array(measured)
+    torque_model = tustin_friction(omega, f.coulomb, f.stiction, f.viscous, f.stribeck)
+
+    # breakaway: the motors ramp the output torque from 0 to 2x nominal breakaway over ramp_time
+    d.ctrl[probe] = 0.0
+    plant.m.actuator_gainprm[probe, 0] = 0.0      # servo off (kv = 0): gain and bias
+    plant.m.actuator_biasprm[probe, 2] = 0.0
+    mujoco.mj_resetData(m, d)
+    rate = 2.0 * max(f.breakaway, 1e-3) / ramp_time
+    breakaway = float("nan")
+    for i in range(int(round(ramp_time / dt))):
+        tau = rate * i * dt
+        plant.set_command(tau)
+        plant.step_physics()
+        if abs(d.qvel[plant.ir]) > BREAKAWAY_VELOCITY:
+            breakaway = tau
+            break
+    c_disp, c_vel = _hold(plant, 0.9 * f.breakaway, 2.0)
+    s_disp, _ = _hold(plant, 1.1 * f.breakaway, 2.0)
+    return FrictionProbe(omega, torque_measured, torque_model, breakaway, f.breakaway, c_disp, c_vel, s_disp)
+
+
+def probe_backlash(sc: Scenario, points: int = 121, settle_time: float = 0.5, span: float = 3.0) -> BacklashProbe:
+    """Measure the dead-zone characteristic quasi-statically over +-span*j0 (see module doc)."""
+    built = build_model(sc, "backlash_probe")
+    plant = Plant(built, sc)
+    m, d = plant.m, plant.d
+    bl = sc.plant.backlash
+    K, j0 = bl.stiffness, bl.half_width
+    probe = built.probe_actuator
+    dt = m.opt.timestep
+    n_settle = int(round(settle_time / dt))
+    # the probe spring (stiffness K) shares the load with the limit: reaching delta_theta past the
+    # edge by x needs a set point 2x past it
+    targets = np.linspace(-span * j0, span * j0, points)
+    setpoints = np.where(np.abs(targets) > j0, targets + (targets - np.sign(targets) * j0), targets)
+    dthetas, torques = [], []
+    mujoco.mj_resetData(m, d)
+    for sp in setpoints:
+        d.ctrl[probe] = sp
+        for _ in range(n_settle):
+            plant.step_physics()
+        dthetas.append(float(d.qpos[plant.qs]))
+        torques.append(float(-d.qfrc_constraint[plant.isl]))
+    dtheta = np.array(dthetas)
+    torque_measured = np.array(torques)
+    return BacklashProbe(dtheta, torque_measured, dead_zone_torque(dtheta, K, j0), j0, K)

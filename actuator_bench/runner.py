@@ -1,0 +1,171 @@
+"""The loop of one simulation, one control period at a time, and the files a run writes.
+
+Per control step k (time t_k = k * control_period):
+
+1. read the true state at t_k from the plant;
+2. the sensors turn the true angles into a :class:`~actuator_bench.sensors.Measurement`;
+3. the controller turns the measurement into an output-shaft torque command;
+4. the plant splits it over the motors (clipped at each motor's limit) and advances one control
+   period; the forces of its first substep (friction, transmitted torque, applied torque) are the
+   ones computed from the state at t_k;
+5. the recorder stores truth beside measurement and command, one row.
+
+A MuJoCo warning (MuJoCo resets the state on NaN/inf) or a non-finite state stops the run with
+:class:`~actuator_bench.errors.SimulationDiverged`; the rows recorded before it are kept.
+
+Example
+-------
+>>> from actuator_bench.scenario import load_scenario
+>>> res = run_scenario(load_scenario("paper_simulation", ["sim.duration=0.1"]))
+>>> res.traces["time"].shape, res.diverged is None
+((100,), True)
+"""
+
+from __future__ import annotations
+
+import json
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .controllers import make_controller
+from .errors import SimulationDiverged
+from .metrics import tracking_metrics
+from .model import BuiltModel, build_model
+from .plant import Plant
+from .recorder import Recorder
+from .reference import reference_arrays
+from .scenario import Scenario
+from .sensors import SensorBank
+
+#: traces written to traces.npz, in order (SI units, torques on the output shaft)
+TRACE_COLUMNS: tuple[str, ...] = (
+    "time",                # [s] t_k
+    "theta_ref",           # [rad] theta_d
+    "omega_ref",           # [rad/s] d theta_d / dt
+    "alpha_ref",           # [rad/s^2] d^2 theta_d / dt^2
+    "theta_load",          # [rad] theta_s, true load angle
+    "omega_load",          # [rad/s] true load velocity
+    "theta_reducer",       # [rad] N*theta_e, true reducer output (gear side of the backlash)
+    "omega_reducer",       # [rad/s]
+    "theta_motor",         # [rad] theta_e, true motor angle (motor shaft)
+    "delta_theta",         # [rad] theta_s - N*theta_e of eq (3)
+    "delta_omega",         # [rad/s] its rate
+    "theta_load_meas",     # [rad] load encoder reading
+    "theta_motor_meas",    # [rad] motor encoder reading (motor shaft)
+    "omega_load_est",      # [rad/s] load velocity from the encoder by differentiation (+ filter)
+    "error",               # [rad] e = theta_s - theta_d (true)
+    "error_meas",          # [rad] e as the controller saw it (measured)
+    "u_command",           # [N*m] the controller's output-shaft torque
+    "u",                   # [N*m] applied by the six motors after their limits, output-referred
+    "friction_true",       # [N*m] F of eq (2) as the physics applied it
+    "torque_transmitted",  # [N*m] C of eq (3), the backlash constraint force (paper's sign)
+)
+
+
+@dataclass
+class RunResult:
+    """What a run produced: traces (one row per control period), metrics, and whether it diverged."""
+
+    scenario: Scenario
+    traces: dict[str, np.ndarray]
+    metrics: dict[str, Any]
+    diverged: SimulationDiverged | None = None
+    built: BuiltModel | None = field(default=None, repr=False)
+
+
+ProgressFn = Callable[[int, int], None]
+
+
+def run_scenario(sc: Scenario, progress: ProgressFn | None = None, plant_factory: Callable[[BuiltModel, Scenario], Plant] = Plant) -> RunResult:
+    """Simulate scenario ``sc``; ``progress(done, total)`` is called every few hundred steps."""
+    built = build_model(sc)
+    plant = plant_factory(built, sc)
+    n = sc.sim.n_control
+    T = sc.sim.control_period
+    times = np.arange(n) * T
+    th_ref, om_ref, al_ref = (a.tolist() for a in reference_arrays(sc.reference, times))
+    t_list = times.tolist()
+    sensors = SensorBank(sc.sensors, sc.plant.gear_ratio, T, n, sc.sim.seed)
+    ctrl = make_controller(sc)
+    extra = tuple(ctrl.signals())
+    rec = Recorder(TRACE_COLUMNS + extra, n)
+    gear = sc.plant.gear_ratio
+    warn_view = plant.d.warning.number
+    no_warning = warn_view.tobytes()
+    diverged: SimulationDiverged | None = None
+    u_last = 0.0
+    report_every = 500
+    wall0 = _time.perf_counter()
+    for k in range(n):
+        t = t_list[k]
+        th_r, om_r, dth, dom = plant.state()
+        th_load = th_r + dth
+        th_motor = gear * th_r
+        meas = sensors.sample(k, t, th_load, th_motor)
+        meas.theta_ref = th_ref[k]
+        meas.omega_ref = om_ref[k]
+        meas.alpha_ref = al_ref[k]
+        meas.u_last = u_last
+        u_cmd = ctrl.update(meas)
+        plant.set_command(u_cmd)
+        plant.advance()
+        row = (t, th_ref[k], om_ref[k], al_ref[k], th_load, om_r + dom, th_r, om_r, th_motor, dth, dom,
+               meas.theta_load, meas.theta_motor, meas.omega_load, th_load - th_ref[k],
+               meas.theta_load - th_ref[k], u_cmd, plant.u_applied, plant.friction_true,
+               plant.torque_transmitted)
+        if extra:
+            row = row + tuple(ctrl.signals().values())
+        u_last = u_cmd
+        if warn_view.tobytes() != no_warning or not plant.finite():
+            reason = plant.warning_text() or "non-finite state"
+            if u_cmd != u_cmd:
+                reason += " (controller output is NaN)"
+            diverged = SimulationDiverged(t, k, reason)
+            break
+        rec.append(row)
+        if progress is not None and k % report_every == 0:
+            progress(k, n)
+    wall = _time.perf_counter() - wall0
+    if progress is not None:
+        progress(rec.n, n)
+    traces = rec.arrays()
+    metrics: dict[str, Any] = {}
+    if rec.n:
+        metrics.update(tracking_metrics(traces, sc.metrics.settle, sc.plant.torque_limit_output))
+    metrics.update({
+        "steps": rec.n * sc.sim.substeps,
+        "control_steps": rec.n,
+        "sim_time_s": rec.n * T,
+        "wall_time_s": wall,
+        "realtime_factor": (rec.n * T) / wall if wall > 0 else float("inf"),
+        "backlash_stiffness_measured": built.backlash_stiffness_measured,
+        "status": "ok" if diverged is None else "diverged",
+    })
+    if diverged is not None:
+        metrics.update({"diverged_at_time": diverged.time, "diverged_at_step": diverged.step,
+                        "diverged_reason": diverged.reason})
+    return RunResult(sc, traces, metrics, diverged, built)
+
+
+def write_run(result: RunResult, out: Path) -> None:
+    """Write ``scenario.yaml``, ``traces.npz`` and ``metrics.json`` into directory ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scenario.yaml").write_text(result.scenario.to_yaml())
+    np.savez(out / "traces.npz", **result.traces)
+    (out / "metrics.json").write_text(json.dumps(_jsonable(result.metrics), indent=2, sort_keys=True) + "\n")
+
+
+def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, float) and not np.isfinite(v):
+            out[k] = None
+        elif isinstance(v, (np.floating, np.integer)):
+            out[k] = v.item()
+        else:
+            out[k] = v
+    return out

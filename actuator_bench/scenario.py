@@ -1,0 +1,475 @@
+"""The scenario: every input of a run, as typed, validated, frozen dataclasses.
+
+A scenario is read from YAML (a built-in name or a path), overridden with ``--set KEY=VALUE``
+(dotted key, YAML-parsed value) and validated in one place. Unknown keys, wrong types, NaN/inf and
+out-of-range values raise :class:`~actuator_bench.errors.ScenarioError` naming the key, the value
+and what is allowed. Nothing is clipped or ignored.
+
+Units are SI; torques are referred to the reducer's output shaft unless a name says ``motor``.
+
+Example
+-------
+>>> from actuator_bench.scenario import load_scenario
+>>> sc = load_scenario("paper_simulation", overrides=["controller.kp=20"])
+>>> sc.controller.kp, sc.sim.substeps
+(20.0, 2)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Union
+
+import yaml
+
+from .errors import ScenarioError
+
+_BUILTIN_DIR = Path(__file__).parent / "scenarios"
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML safe loader that also reads ``1e4`` and ``1.0e-5`` as floats (YAML 1.2 style)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    __import__("re").compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+][0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""", __import__("re").X),
+    list("-+0123456789."),
+)
+
+
+def yaml_load(text: str) -> Any:
+    """Parse YAML text with :class:`_Loader`."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+
+
+def _p(default: Any, unit: str, doc: str, *, gt: float | None = None, ge: float | None = None,
+       le: float | None = None, lt: float | None = None, choices: tuple[str, ...] | None = None,
+       optional: bool = False) -> Any:
+    """A scenario field: default, unit, meaning and the allowed range (checked by the loader)."""
+    return field(default=default, metadata=dict(unit=unit, doc=doc, gt=gt, ge=ge, le=le, lt=lt,
+                                                choices=choices, optional=optional))
+
+
+# --------------------------------------------------------------------------------------------------
+# sections
+
+
+@dataclass(frozen=True)
+class Sim:
+    """Time base and solver settings."""
+
+    duration: float = _p(20.0, "s", "simulated time", gt=0)
+    timestep: float = _p(0.0005, "s", "physics step (MuJoCo opt.timestep)", gt=0, le=0.01)
+    control_period: float = _p(0.001, "s", "controller and sensor sample period; a whole multiple of timestep", gt=0)
+    integrator: str = _p("implicitfast", "-", "MuJoCo integrator",
+                         choices=("implicitfast", "implicit", "euler", "rk4", "discrete"))
+    seed: int = _p(0, "-", "seed of the sensor noise generator", ge=0)
+    noslip_iterations: int = _p(2, "-", "MuJoCo noslip post-solver iterations (removes frictionloss creep)", ge=0, le=1000)
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return int(round(self.control_period / self.timestep))
+
+    @property
+    def n_control(self) -> int:
+        """Number of control periods (samples) in the run."""
+        return int(math.floor(self.duration / self.control_period + 1e-9))
+
+
+@dataclass(frozen=True)
+class Motors:
+    """The six (``count``) DC motors driving the reducer input, all alike."""
+
+    count: int = _p(6, "-", "number of motors on the reducer input", ge=1, le=64)
+    rotor_inertia: float = _p(1.42e-5, "kg*m^2", "rotor inertia of one motor, motor side", ge=0)
+    torque_limit: float = _p(0.6, "N*m", "peak torque of one motor, motor side", gt=0)
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Tustin friction of eq (2) on the reducer output shaft: F = (a0 + a1 e^(-b|w|) + a2 |w|) sign(w)."""
+
+    coulomb: float = _p(8.0, "N*m", "alpha0 of eq (2), Coulomb level", ge=0)
+    stiction: float = _p(1.5, "N*m", "alpha1 of eq (2), stiction excess (breakaway = alpha0 + alpha1)", ge=0)
+    viscous: float = _p(16.0, "N*m*s/rad", "alpha2 of eq (2)", ge=0)
+    stribeck: float = _p(10.0, "s/rad", "beta of eq (2), inverse Stribeck velocity", ge=0)
+
+    @property
+    def breakaway(self) -> float:
+        """Breakaway torque alpha0 + alpha1 [N*m]."""
+        return self.coulomb + self.stiction
+
+
+@dataclass(frozen=True)
+class Backlash:
+    """Dead zone of half-width j0 between reducer output and load, elastic past its edges (section II.C)."""
+
+    half_width: float = _p(0.01, "rad", "j0: half of the total play 2*j0", gt=0, le=1.0)
+    stiffness: float = _p(1.0e4, "N*m/rad", "K: torque per radian past the edge", gt=0)
+    damping: float = _p(0.0, "N*m*s/rad", "contact damping past the edge (0 = the paper's pure spring)", ge=0)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The electrical actuator: motors, reducer with friction, backlash, load."""
+
+    load_inertia: float = _p(10.77, "kg*m^2", "I of eq (1), the load after the backlash", gt=0)
+    reducer_inertia: float = _p(0.01, "kg*m^2", "output gear inertia, reducer output side, before the backlash", gt=0)
+    gear_ratio: float = _p(50.0, "-", "motor revolutions per output revolution (the paper's N = 1/gear_ratio)", ge=1)
+    motors: Motors = field(default_factory=Motors)
+    friction: Friction = field(default_factory=Friction)
+    backlash: Backlash = field(default_factory=Backlash)
+
+    @property
+    def torque_limit_output(self) -> float:
+        """Total output-shaft torque the motors can apply [N*m]."""
+        return self.motors.count * self.motors.torque_limit * self.gear_ratio
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """An incremental encoder: quantisation and Gaussian noise, sampled every control period."""
+
+    counts_per_rev: int = _p(0, "counts/rev", "resolution on its own shaft (0 = ideal, no quantisation)", ge=0)
+    noise_std: float = _p(0.0, "rad", "standard deviation of Gaussian noise added before quantisation", ge=0)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """What a real bench measures: a load encoder and a motor encoder."""
+
+    load_encoder: Encoder = field(default_factory=Encoder)
+    motor_encoder: Encoder = field(default_factory=Encoder)
+    velocity_filter_hz: float = _p(0.0, "Hz", "cut-off of the first-order filter on the differentiated angle (0 = none)", ge=0)
+
+
+@dataclass(frozen=True)
+class SineReference:
+    """theta_d = offset + amplitude * sin(2*pi*frequency*t + phase)."""
+
+    kind: str = _p("sine", "-", "reference kind", choices=("sine",))
+    amplitude: float = _p(2.0, "rad", "amplitude")
+    frequency: float = _p(0.1, "Hz", "frequency", gt=0)
+    offset: float = _p(0.0, "rad", "offset")
+    phase: float = _p(0.0, "rad", "phase at t = 0")
+
+
+@dataclass(frozen=True)
+class StepReference:
+    """theta_d = offset + amplitude * (t >= time)."""
+
+    kind: str = _p("step", "-", "reference kind", choices=("step",))
+    amplitude: float = _p(1.0, "rad", "step height")
+    time: float = _p(0.0, "s", "time of the step", ge=0)
+    offset: float = _p(0.0, "rad", "value before the step")
+
+
+@dataclass(frozen=True)
+class RampReference:
+    """theta_d = offset + slope * max(t - start, 0)."""
+
+    kind: str = _p("ramp", "-", "reference kind", choices=("ramp",))
+    slope: float = _p(0.5, "rad/s", "ramp rate")
+    start: float = _p(0.0, "s", "time the ramp starts", ge=0)
+    offset: float = _p(0.0, "rad", "value before the ramp")
+
+
+@dataclass(frozen=True)
+class ChirpReference:
+    """Linear chirp: theta_d = offset + amplitude * sin(2*pi*(f0*t + (f1-f0)*t^2/(2*sweep_time))), t <= sweep_time."""
+
+    kind: str = _p("chirp", "-", "reference kind", choices=("chirp",))
+    amplitude: float = _p(1.0, "rad", "amplitude")
+    f0: float = _p(0.05, "Hz", "start frequency", ge=0)
+    f1: float = _p(1.0, "Hz", "end frequency", ge=0)
+    sweep_time: float = _p(20.0, "s", "time over which the frequency goes from f0 to f1", gt=0)
+    offset: float = _p(0.0, "rad", "offset")
+
+
+Reference = Union[SineReference, StepReference, RampReference, ChirpReference]
+REFERENCE_KINDS: dict[str, type] = {"sine": SineReference, "step": StepReference,
+                                    "ramp": RampReference, "chirp": ChirpReference}
+
+
+@dataclass(frozen=True)
+class Controller:
+    """The controller and its gains (output shaft unless ``gains_referred_to: motor``)."""
+
+    kind: str = _p("pd", "-", "controller variant (see actuator_bench.controllers.REGISTRY)")
+    kp: float = _p(10.0, "N*m/rad", "proportional gain K_P of eq (42)", ge=0)
+    kd: float = _p(5.0, "N*m*s/rad", "derivative gain K_D of eq (42)", ge=0)
+    gains_referred_to: str = _p("output", "-", "shaft the gains are expressed on; 'motor' means output gain = gain * gear_ratio^2",
+                                choices=("output", "motor"))
+    acceleration_feedforward: bool = _p(True, "-", "add I*theta_dd_d of eq (42)")
+    inertia: float | None = _p(None, "kg*m^2", "I assumed by the controller (default: plant.load_inertia)", gt=0, optional=True)
+
+    def kp_output(self, gear_ratio: float) -> float:
+        """K_P on the output shaft [N*m/rad]."""
+        return self.kp * (gear_ratio ** 2 if self.gains_referred_to == "motor" else 1.0)
+
+    def kd_output(self, gear_ratio: float) -> float:
+        """K_D on the output shaft [N*m*s/rad]."""
+        return self.kd * (gear_ratio ** 2 if self.gains_referred_to == "motor" else 1.0)
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """How the run is scored."""
+
+    settle: float = _p(0.0, "s", "metrics ignore t < settle", ge=0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole run: time base, plant, sensors, reference, controller, scoring."""
+
+    name: str = _p("unnamed", "-", "scenario name")
+    description: str = _p("", "-", "free text")
+    sim: Sim = field(default_factory=Sim)
+    plant: Plant = field(default_factory=Plant)
+    sensors: Sensors = field(default_factory=Sensors)
+    reference: Reference = field(default_factory=SineReference)  # type: ignore[assignment]
+    controller: Controller = field(default_factory=Controller)
+    metrics: Metrics = field(default_factory=Metrics)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict of every value (defaults filled in), loadable again."""
+        return dataclasses.asdict(self)
+
+    def to_yaml(self) -> str:
+        """The resolved scenario as YAML, with the unit of each key as a comment."""
+        return _dump_yaml(self)
+
+
+# --------------------------------------------------------------------------------------------------
+# loading and validation
+
+_SECTION_TYPES = {Sim, Motors, Friction, Backlash, Plant, Encoder, Sensors, Controller, Metrics, Scenario}
+
+
+def _check_scalar(key: str, value: Any, ftype: Any, meta: Mapping[str, Any]) -> Any:
+    if value is None:
+        if meta.get("optional"):
+            return None
+        raise ScenarioError(key, value, "a value (null is not allowed here)")
+    tname = ftype if isinstance(ftype, str) else getattr(ftype, "__name__", str(ftype))
+    tname = tname.replace(" | None", "").strip()
+    if tname == "bool":
+        if not isinstance(value, bool):
+            raise ScenarioError(key, value, "true or false")
+        return value
+    if tname == "str":
+        if not isinstance(value, str):
+            raise ScenarioError(key, value, "a string")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            raise ScenarioError(key, value, "one of " + ", ".join(choices))
+        return value
+    if tname == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(key, value, "an integer")
+        out: float | int = value
+    elif tname == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(key, value, "a number")
+        out = float(value)
+        if not math.isfinite(out):
+            raise ScenarioError(key, value, "a finite number")
+    else:  # pragma: no cover - schema bug
+        raise TypeError(f"unsupported field type {ftype!r} for {key}")
+    lims = [("gt", lambda x, b: x > b, ">"), ("ge", lambda x, b: x >= b, ">="),
+            ("lt", lambda x, b: x < b, "<"), ("le", lambda x, b: x <= b, "<=")]
+    conds = [f"{sym} {meta[name]:g}" for name, _, sym in lims if meta.get(name) is not None]
+    for name, ok, _ in lims:
+        bound = meta.get(name)
+        if bound is not None and not ok(out, bound):
+            unit = meta.get("unit", "")
+            raise ScenarioError(key, value, f"a finite {tname} {' and '.join(conds)}" + (f" [{unit}]" if unit and unit != "-" else ""))
+    return out
+
+
+def _build(cls: type, data: Any, prefix: str) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ScenarioError(prefix or "<scenario>", data, f"a mapping of {cls.__name__} keys")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for k in data:
+        if k not in fields:
+            raise ScenarioError(f"{prefix}{k}", data[k], f"a known key of {prefix.rstrip('.') or 'the scenario'}: "
+                                + ", ".join(fields))
+    kwargs: dict[str, Any] = {}
+    hints = _type_hints(cls)
+    for name, f in fields.items():
+        key = f"{prefix}{name}"
+        ftype = hints[name]
+        if name not in data:
+            continue
+        value = data[name]
+        if ftype in _SECTION_TYPES:
+            kwargs[name] = _build(ftype, value, key + ".")
+        elif name == "reference" and cls is Scenario:
+            kwargs[name] = _build_reference(value, key)
+        else:
+            kwargs[name] = _check_scalar(key, value, ftype, f.metadata)
+    return cls(**kwargs)
+
+
+def _build_reference(data: Any, key: str) -> Reference:
+    if not isinstance(data, Mapping):
+        raise ScenarioError(key, data, "a mapping with a 'kind' key")
+    kind = data.get("kind", "sine")
+    if kind not in REFERENCE_KINDS:
+        raise ScenarioError(key + ".kind", kind, "one of " + ", ".join(REFERENCE_KINDS))
+    return _build(REFERENCE_KINDS[kind], data, key + ".")
+
+
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _type_hints(cls: type) -> dict[str, Any]:
+    if cls not in _HINTS:
+        import typing
+        hints = typing.get_type_hints(cls)
+        out = {}
+        for k, v in hints.items():
+            if v is float or v is int or v is str or v is bool or v in _SECTION_TYPES:
+                out[k] = v
+            elif type(None) in typing.get_args(v):
+                inner = [a for a in typing.get_args(v) if a is not type(None)]
+                out[k] = inner[0] if len(inner) == 1 else v
+            else:
+                out[k] = v
+        _HINTS[cls] = out
+    return _HINTS[cls]
+
+
+def _validate_cross(sc: Scenario) -> Scenario:
+    """Checks that involve several keys; fills the controller defaults that follow the plant."""
+    sim = sc.sim
+    ratio = sim.control_period / sim.timestep
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ScenarioError("sim.control_period", sim.control_period,
+                            f"a whole multiple (>= 1) of sim.timestep = {sim.timestep:g} s")
+    if sim.duration < sim.control_period:
+        raise ScenarioError("sim.duration", sim.duration, f"at least one control period ({sim.control_period:g} s)")
+    if sc.metrics.settle >= sim.duration:
+        raise ScenarioError("metrics.settle", sc.metrics.settle, f"less than sim.duration = {sim.duration:g} s")
+    if sc.controller.kind not in _controller_kinds():
+        raise ScenarioError("controller.kind", sc.controller.kind, "one of " + ", ".join(_controller_kinds()))
+    if sc.controller.inertia is None:
+        sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, inertia=sc.plant.load_inertia))
+    return sc
+
+
+def _controller_kinds() -> tuple[str, ...]:
+    from .controllers import REGISTRY  # late import: controllers do not import scenario at module load
+    return tuple(REGISTRY)
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.stem for p in _BUILTIN_DIR.glob("*.yaml"))
+
+
+def read_scenario_source(source: str | Path) -> tuple[dict[str, Any], str]:
+    """Raw YAML mapping of a built-in name or a file path, and where it came from."""
+    path = Path(source)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise ScenarioError("scenario", str(source), "an existing YAML file or a built-in name ("
+                                + ", ".join(builtin_names()) + ")")
+        text = path.read_text()
+        origin = str(path)
+    elif str(source) in builtin_names():
+        text = (_BUILTIN_DIR / f"{source}.yaml").read_text()
+        origin = f"built-in:{source}"
+    else:
+        raise ScenarioError("scenario", str(source), "an existing YAML file or a built-in name ("
+                            + ", ".join(builtin_names()) + ")")
+    try:
+        raw = yaml_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        raise ScenarioError("scenario", origin, f"valid YAML ({type(exc).__name__}{where})") from None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ScenarioError("scenario", origin, "a YAML mapping at the top level")
+    return raw, origin
+
+
+def apply_override(raw: dict[str, Any], assignment: str) -> None:
+    """Apply one ``KEY=VALUE`` (dotted key, YAML-parsed value) to a raw scenario mapping, in place."""
+    if "=" not in assignment:
+        raise ScenarioError("--set", assignment, "KEY=VALUE with a dotted key, e.g. plant.friction.coulomb=6.0")
+    key, text = assignment.split("=", 1)
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise ScenarioError("--set", assignment, "a dotted key such as sim.duration")
+    try:
+        value = yaml_load(text) if text.strip() else None
+    except yaml.YAMLError:
+        raise ScenarioError(key, text, "a YAML value (number, string, true/false, [list], {mapping})") from None
+    node = raw
+    parts = key.split(".")
+    for i, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = {}
+            node[part] = child
+        if not isinstance(child, dict):
+            raise ScenarioError(".".join(parts[: i + 1]), child, "a mapping (cannot set a sub-key of a scalar)")
+        node = child
+    node[parts[-1]] = value
+
+
+def scenario_from_dict(raw: Mapping[str, Any]) -> Scenario:
+    """Validate a raw mapping into a :class:`Scenario` (defaults filled in)."""
+    return _validate_cross(_build(Scenario, raw, ""))
+
+
+def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Load a built-in scenario by name or a YAML file, apply ``KEY=VALUE`` overrides and validate."""
+    raw, _ = read_scenario_source(source)
+    for assignment in overrides:
+        apply_override(raw, assignment)
+    return scenario_from_dict(raw)
+
+
+# --------------------------------------------------------------------------------------------------
+# dumping
+
+
+def _dump_yaml(obj: Any, indent: int = 0) -> str:
+    lines: list[str] = []
+    pad = "  " * indent
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            doc = (type(value).__doc__ or "").strip().splitlines()[0]
+            lines.append(f"{pad}{f.name}:  # {doc}")
+            lines.append(_dump_yaml(value, indent + 1))
+        else:
+            text = yaml.safe_dump(value, default_flow_style=True, width=10_000).strip()
+            if text.endswith("\n..."):
+                text = text[:-4].strip()
+            if text.endswith("..."):
+                text = text[:-3].strip()
+            if isinstance(value, float):
+                text = repr(value)
+            unit = f.metadata.get("unit", "")
+            comment = f.metadata.get("doc", "")
+            unit_txt = f" [{unit}]" if unit and unit != "-" else ""
+            lines.append(f"{pad}{f.name}: {text}  #{unit_txt} {comment}".rstrip())
+    return "\n".join(lines) + ("\n" if indent == 0 else "")

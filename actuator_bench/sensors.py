@@ -1,0 +1,108 @@
+"""What a real bench measures: encoders (quantised, noisy), sampled every control period.
+
+The sensors see the true angles the plant hands them and return a :class:`Measurement`; nothing
+else crosses to the controller. Velocities are obtained as a bench drive does: backward difference
+of the *measured* angle over the control period, optionally through a first-order low-pass filter.
+No MuJoCo here.
+
+Noise is drawn for the whole run up front from ``numpy.random.default_rng(seed)`` (one child stream
+per encoder), so a run is bit-identical for a seed and one encoder's settings do not change the
+other's noise.
+
+Example
+-------
+>>> from actuator_bench.scenario import Sensors, Encoder
+>>> s = Sensors(load_encoder=Encoder(counts_per_rev=4096))
+>>> bank = SensorBank(s, gear_ratio=50.0, control_period=1e-3, n_samples=2, seed=0)
+>>> m = bank.sample(0, 0.0, 0.001, 0.05)
+>>> m.theta_load == 0.0015339807878856412   # one count of a 4096-count encoder
+True
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .scenario import Encoder, Sensors
+
+
+class Measurement:
+    """One control period's measurement record: all the controller may know.
+
+    Angles [rad] (``theta_motor`` on the motor shaft), velocities [rad/s] estimated from the
+    encoders, the reference, time [s] and the output-shaft torque the controller commanded last.
+    """
+
+    __slots__ = ("step", "time", "theta_load", "theta_motor", "omega_load", "omega_motor",
+                 "theta_ref", "omega_ref", "alpha_ref", "u_last")
+
+    def __init__(self) -> None:
+        self.step = 0
+        self.time = 0.0
+        self.theta_load = 0.0
+        self.theta_motor = 0.0
+        self.omega_load = 0.0
+        self.omega_motor = 0.0
+        self.theta_ref = 0.0
+        self.omega_ref = 0.0
+        self.alpha_ref = 0.0
+        self.u_last = 0.0
+
+
+def quantise(theta: float, counts_per_rev: int) -> float:
+    """Encoder reading of angle ``theta`` [rad]: nearest whole count (0 counts = ideal)."""
+    if counts_per_rev <= 0:
+        return theta
+    q = 2.0 * math.pi / counts_per_rev
+    return q * math.floor(theta / q + 0.5)
+
+
+class _Channel:
+    __slots__ = ("cpr", "noise", "prev", "vel", "alpha", "first")
+
+    def __init__(self, enc: Encoder, noise: np.ndarray, alpha: float) -> None:
+        self.cpr = enc.counts_per_rev
+        self.noise = noise.tolist() if enc.noise_std > 0 else None
+        self.prev = 0.0
+        self.vel = 0.0
+        self.alpha = alpha
+        self.first = True
+
+
+class SensorBank:
+    """Both encoders and their velocity estimators."""
+
+    def __init__(self, cfg: Sensors, gear_ratio: float, control_period: float, n_samples: int, seed: int) -> None:
+        ss = np.random.SeedSequence(seed)
+        rng_load, rng_motor = (np.random.default_rng(s) for s in ss.spawn(2))
+        self.T = control_period
+        self.gear_ratio = gear_ratio
+        fc = cfg.velocity_filter_hz
+        alpha = 1.0 - math.exp(-2.0 * math.pi * fc * control_period) if fc > 0 else 1.0
+        self.load = _Channel(cfg.load_encoder, rng_load.normal(0.0, cfg.load_encoder.noise_std or 1.0, n_samples) * cfg.load_encoder.noise_std, alpha)
+        self.motor = _Channel(cfg.motor_encoder, rng_motor.normal(0.0, cfg.motor_encoder.noise_std or 1.0, n_samples) * cfg.motor_encoder.noise_std, alpha)
+        self.meas = Measurement()
+
+    def _read(self, ch: _Channel, k: int, theta: float) -> tuple[float, float]:
+        if ch.noise is not None:
+            theta = theta + ch.noise[k]
+        y = quantise(theta, ch.cpr)
+        if ch.first:
+            ch.first = False
+            raw = 0.0
+        else:
+            raw = (y - ch.prev) / self.T
+        ch.vel += ch.alpha * (raw - ch.vel)
+        ch.prev = y
+        return y, ch.vel
+
+    def sample(self, k: int, time: float, theta_load_true: float, theta_motor_true: float) -> Measurement:
+        """Measure at control step ``k`` (time [s]) from the true load and motor angles [rad]."""
+        m = self.meas
+        m.step = k
+        m.time = time
+        m.theta_load, m.omega_load = self._read(self.load, k, theta_load_true)
+        m.theta_motor, m.omega_motor = self._read(self.motor, k, theta_motor_true)
+        return m
