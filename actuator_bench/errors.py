@@ -14,7 +14,7 @@ class ScenarioError(ValueError):
     """A scenario key has a value outside what is allowed.
 
     >>> str(ScenarioError("sim.timestep", -1.0, "a finite number > 0"))
-    "sim.timestep: expected a finite number > 0, got -1.0"
+    'sim.timestep: expected a finite number > 0, got -1.0'
     """
 
     def __init__(self, key: str, value: Any, expected: str) -> None:

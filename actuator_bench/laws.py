@@ -83,3 +83,161 @@ def transmitted_torque_split(delta_theta: Num, stiffness: float, half_width: flo
     else:
         w = -stiffness * half_width * math.tanh(0.5 * gamma * delta_theta)
     return c0, w
+
+
+# --------------------------------------------------------------------------------------------------
+# Section III: the observers' laws (pure; the stateful observers are in actuator_bench.observers)
+#
+# Naming. Eq (2) calls the Coulomb level alpha0 and the stiction *excess* alpha1 (breakaway =
+# alpha0 + alpha1). Eq (15)-(19) use alpha0 for the level mu_hat starts from (at rest, the
+# breakaway) and alpha1 for the level it decays to (sliding, the Coulomb level). The functions below
+# take the physical names: ``breakaway`` = alpha0(eq 2) + alpha1(eq 2) = alpha0(eq 15-19) and
+# ``coulomb`` = alpha0(eq 2) = alpha1(eq 15-19). See docs/paper.md.
+
+
+def contact_half_width(coulomb: float, sigma0: float) -> float:
+    """Eq (5): a = alpha0 / sigma0 [rad], with alpha0 the Coulomb level [N*m], sigma0 [N*m/rad].
+
+    >>> contact_half_width(8.0, 1.0e4)
+    0.0008
+    """
+    return coulomb / sigma0
+
+
+def b_breakaway_at_rest(a: float) -> float:
+    """The b of eq (6)/(20) that makes F_hat equal the breakaway torque at rest: b = 2a/pi [rad].
+
+    At rest mu_hat = breakaway / a^3 (initial value of eq 19), so pi*b*a^2*mu_hat/2 = breakaway
+    exactly when b = 2a/pi; then the Coulomb part of F_hat is simply a^3 * mu_hat.
+
+    >>> a = 8e-4; abs(math.pi * b_breakaway_at_rest(a) * a**2 * (9.5 / a**3) / 2 - 9.5) < 1e-12
+    True
+    """
+    return 2.0 * a / math.pi
+
+
+def mu_hat_rhs(mu_hat: float, sign_v: float, e: float, rate: float, a: float, coulomb: float, rho_mu: float = 0.0) -> float:
+    """Eq (19) with the correction of eq (46): d mu_hat/dt [N*m/(rad^3*s)].
+
+    d mu_hat/dt = -rate*mu_hat + rate*coulomb/a^3*sign(theta_dot) - rho_mu*e
+
+    ``rate`` = lambda/|theta_dot_s| [1/s], ``a`` of eq (5) [rad], ``coulomb`` = alpha1 of eq (19)
+    (= alpha0 of eq 2) [N*m], ``e`` = theta - theta_d [rad], ``rho_mu`` = rho of eq (46)
+    [N*m/(rad^4*s)]. The sign of the correction is the one that makes the Lyapunov derivative of
+    eq (49)-(50) negative: a lagging load (e < 0 while theta_dot > 0) raises mu_hat.
+
+    >>> mu_hat_rhs(8.0 / 0.1**3, 1.0, 0.0, 10.0, 0.1, 8.0)   # at the Coulomb level: no change
+    0.0
+    """
+    return -rate * mu_hat + rate * coulomb / (a * a * a) * sign_v - rho_mu * e
+
+
+def mu_hat_closed_form(t: Num, sign_v: float, rate: float, a: float, breakaway: float, coulomb: float) -> Num:
+    """Eq (18) (= eq 17 times the sign): solution of eq (19) from mu_hat(0) = breakaway/a^3*sign [N*m/rad^3].
+
+    mu_hat(t) = (coulomb + (breakaway - coulomb) * exp(-rate*t)) / a^3 * sign(theta_dot),
+    ``t`` [s] the time since the velocity took its sign. Eq (18) writes the exponent as
+    -rate*t*sign(theta_dot); taken literally that diverges for theta_dot < 0 and is not a solution
+    of eq (19), so the exponent here uses t >= 0 for both signs (docs/paper.md).
+
+    >>> round(mu_hat_closed_form(0.0, -1.0, 10.0, 1.0, 9.5, 8.0), 12)
+    -9.5
+    """
+    if isinstance(t, np.ndarray):
+        decay = np.exp(-rate * t)
+    else:
+        decay = math.exp(-rate * t)
+    return (coulomb + (breakaway - coulomb) * decay) / (a * a * a) * sign_v
+
+
+def friction_hat(mu_hat: Num, omega: Num, a: float, b: float, viscous: float) -> Num:
+    """Eq (20): F_hat = pi*b*a^2*mu_hat/2 + alpha2*theta_dot [N*m].
+
+    ``mu_hat`` [N*m/rad^3], ``omega`` [rad/s], ``a`` [rad], ``b`` [rad], ``viscous`` = alpha2 [N*m*s/rad].
+
+    >>> a = 8e-4; round(friction_hat(9.5 / a**3, 0.0, a, b_breakaway_at_rest(a), 16.0), 9)
+    9.5
+    """
+    return 0.5 * math.pi * b * a * a * mu_hat + viscous * omega
+
+
+def dead_zone_rhs(j_dot: float, excitation: float, decay: float, k: float) -> tuple[float, float]:
+    """Eq (22) with its correction, as the 2-state system x = (j_hat, j_hat_dot): returns dx/dt.
+
+    d j_hat/dt = j_hat_dot;  d j_hat_dot/dt = -decay*j_hat_dot + k*excitation,
+    ``decay`` = alpha2*|theta0|/I [1/s] (see :func:`dead_zone_decay`), ``k`` [1/s^2], ``excitation``
+    [rad] (the paper's e; see :class:`actuator_bench.observers.DeadZoneObserver`).
+
+    >>> dead_zone_rhs(2.0, 0.0, 1.5, 50.0)
+    (2.0, -3.0)
+    """
+    return j_dot, -decay * j_dot + k * excitation
+
+
+def dead_zone_decay(viscous: float, theta0: float, inertia: float) -> float:
+    """The rate alpha2*|theta0|/I of eq (21)-(22) [1/s]: ``viscous`` [N*m*s/rad], ``theta0`` [rad], ``inertia`` [kg*m^2].
+
+    >>> round(dead_zone_decay(16.0, 1.0, 10.77), 6)
+    1.485608
+    """
+    return viscous * abs(theta0) / inertia
+
+
+def dead_zone_closed_form(t: Num, j_init: float, j_dot_init: float, decay: float) -> Num:
+    """Eq (21) integrated: j(t) = j(0) + j_dot(0)*(1 - exp(-decay*t))/decay [rad] (no correction, e = 0).
+
+    >>> round(dead_zone_closed_form(1e9, 0.01, 0.015, 1.5), 12)
+    0.02
+    """
+    if isinstance(t, np.ndarray):
+        return j_init + j_dot_init * (1.0 - np.exp(-decay * t)) / decay
+    return j_init + j_dot_init * (1.0 - math.exp(-decay * t)) / decay
+
+
+def w_hat_direct(delta_theta: Num, stiffness: float, j: float, gamma: float) -> Num:
+    """Eq (25), direct motion (dtheta and its rate of one sign): K*j*(exp(-g|dtheta|) - 1)*sign(dtheta) [N*m].
+
+    >>> round(w_hat_direct(1.0, 1.0e4, 0.01, 20.0), 6)   # -> -K*j*sign = w of eq (24)
+    -100.0
+    """
+    if isinstance(delta_theta, np.ndarray):
+        return stiffness * j * (np.exp(-gamma * np.abs(delta_theta)) - 1.0) * np.sign(delta_theta)
+    return stiffness * j * (math.exp(-gamma * abs(delta_theta)) - 1.0) * sign(delta_theta)
+
+
+def w_hat_reverse(delta_theta: Num, stiffness: float, j: float, gamma: float) -> Num:
+    """Eq (34), reverse motion (dtheta and its rate of opposite signs): the mirror image of eq (25) [N*m].
+
+    >>> w_hat_reverse(0.003, 1.0e4, 0.01, 20.0) == -w_hat_direct(0.003, 1.0e4, 0.01, 20.0)
+    True
+    """
+    return -w_hat_direct(delta_theta, stiffness, j, gamma)
+
+
+def w_hat(delta_theta: float, delta_omega: float, stiffness: float, j: float, gamma: float, direct_if_tied: bool = True) -> float:
+    """Eq (25)/(34): ŵ switching on sign(dtheta)*sign(dtheta_dot) [N*m] (scalar).
+
+    Direct (eq 25) when the signs agree, reverse (eq 34) when they differ; when either is 0 the
+    choice is ``direct_if_tied`` (the stateful observer keeps its last mode instead).
+
+    >>> w_hat(0.005, 1.0, 1.0e4, 0.01, 20.0) < 0 < w_hat(0.005, -1.0, 1.0e4, 0.01, 20.0)
+    True
+    """
+    s = sign(delta_theta) * sign(delta_omega)
+    if s > 0 or (s == 0 and direct_if_tied):
+        return w_hat_direct(delta_theta, stiffness, j, gamma)
+    return w_hat_reverse(delta_theta, stiffness, j, gamma)
+
+
+def w_error_direct(delta_theta: Num, stiffness: float, j: float, gamma: float) -> Num:
+    """w - ŵ of eq (26) with w of eq (24) and ŵ of eq (25): -K*j*exp(-g|dtheta|)*sign(dtheta) [N*m].
+
+    Along any motion with |dtheta| growing (direct motion) it obeys eq (33),
+    d w~/dt = -gamma*|dtheta_dot|*w~ exactly (dtheta != 0).
+
+    >>> round(w_error_direct(0.1, 1.0e4, 0.01, 20.0), 6)   # -K*j*e^-2
+    -13.533528
+    """
+    if isinstance(delta_theta, np.ndarray):
+        return -stiffness * j * np.exp(-gamma * np.abs(delta_theta)) * np.sign(delta_theta)
+    return -stiffness * j * math.exp(-gamma * abs(delta_theta)) * sign(delta_theta)

@@ -22,7 +22,7 @@ Example
 -------
 >>> from actuator_bench.scenario import load_scenario
 >>> built = build_model(load_scenario("paper_simulation"))
->>> abs(built.backlash_stiffness_measured / 1.0e4 - 1.0) < 1e-9
+>>> bool(abs(built.backlash_stiffness_measured / 1.0e4 - 1.0) < 1e-9)
 True
 """
 

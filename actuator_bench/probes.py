@@ -61,7 +61,7 @@ class FrictionProbe:
                    (self.omega, self.torque_measured, self.torque_model))
 
     def summary(self) -> str:
-        return (f"friction: worst |measured - eq (2)| = {self.worst_error_rel * 100:.3f} % of breakaway "
+        return (f"friction: worst |measured - eq (2)| = {self.worst_error_rel * 100:.3g} % of breakaway "
                 f"over {self.omega.size} velocities in [{np.min(np.abs(self.omega)):.3g}, {np.max(np.abs(self.omega)):.3g}] rad/s; "
                 f"breakaway measured {self.breakaway_measured:.4f} N*m vs alpha0+alpha1 = {self.breakaway_model:.4f} N*m; "
                 f"90 % hold for 2 s moved {self.creep_displacement_90:.3g} rad (end velocity {self.creep_velocity_90:.3g} rad/s); "
@@ -94,7 +94,7 @@ class BacklashProbe:
                    (self.delta_theta, self.torque_measured, self.torque_model))
 
     def summary(self) -> str:
-        return (f"backlash: inside |dtheta| < 0.95 j0 the worst |C| = {self.worst_inside_rel * 100:.3f} % of K*j0; "
+        return (f"backlash: inside |dtheta| < 0.95 j0 the worst |C| = {self.worst_inside_rel * 100:.3g} % of K*j0; "
                 f"outside 1.05 j0 the worst |C - K(dtheta - j0 sign)| = {self.worst_error_rel * 100:.3f} % "
                 f"(K = {self.stiffness:g} N*m/rad, j0 = {self.half_width:g} rad, {self.delta_theta.size} points)")
 

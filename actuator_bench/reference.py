@@ -6,7 +6,7 @@ Example
 -------
 >>> import numpy as np
 >>> from actuator_bench.scenario import SineReference
->>> th, om, al = reference_arrays(SineReference(amplitude=1.0, frequency=0.5), np.array([0.5]))
+>>> th, om, al = reference_arrays(SineReference(amplitude=1.0, frequency=0.5), np.array([1.0]))
 >>> round(float(th[0]), 12), round(float(om[0]), 12)
 (0.0, -3.14159265359)
 """

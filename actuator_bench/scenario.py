@@ -201,6 +201,27 @@ REFERENCE_KINDS: dict[str, type] = {"sine": SineReference, "step": StepReference
 
 
 @dataclass(frozen=True)
+class Observer:
+    """Parameters the observers of section III assume (None = the plant's value, filled at validation)."""
+
+    lambda_over_theta_s: float = _p(10.0, "1/s", "lambda/|theta_dot_s| of eq (17)-(19), decay rate of mu_hat [paper]", gt=0)
+    rho: float = _p(0.0, "N*m/(rad*s)", "correction gain of eq (46) expressed on F_hat: the paper's rho times a^3 (0 = off)", ge=0)
+    b: float | None = _p(None, "rad", "b of eq (6)/(20) (default 2*a/pi: F_hat = breakaway at rest, see docs/paper.md)", gt=0, optional=True)
+    k: float = _p(50.0, "1/s^2", "correction gain k of eq (22) on the dead-zone magnitude observer", ge=0)
+    theta0: float = _p(1.0, "rad", "|theta_0| of eq (21)-(22): sets the decay rate alpha2*|theta0|/I of j_hat_dot", gt=0)
+    gamma: float = _p(20.0, "1/rad", "gamma of eq (4)/(25)/(34) [paper]", gt=0)
+    sigma0: float = _p(1.0e4, "N*m/rad", "sigma0 of eq (5), contact stiffness: a = alpha0/sigma0 [paper]", gt=0)
+    coulomb: float | None = _p(None, "N*m", "alpha0 of eq (2) assumed (default plant.friction.coulomb)", ge=0, optional=True)
+    stiction: float | None = _p(None, "N*m", "alpha1 of eq (2) assumed (default plant.friction.stiction)", ge=0, optional=True)
+    viscous: float | None = _p(None, "N*m*s/rad", "alpha2 of eq (2) assumed (default plant.friction.viscous)", ge=0, optional=True)
+    stribeck: float | None = _p(None, "s/rad", "beta of eq (2) assumed by coulomb_ff (default plant.friction.stribeck)", ge=0, optional=True)
+    inertia: float | None = _p(None, "kg*m^2", "I of eq (22) assumed (default plant.load_inertia)", gt=0, optional=True)
+    stiffness: float | None = _p(None, "N*m/rad", "K of eq (25)/(34) assumed (default plant.backlash.stiffness)", gt=0, optional=True)
+    half_width: float | None = _p(None, "rad", "initial/nominal j0 of the dead-zone observer (default plant.backlash.half_width)", gt=0, optional=True)
+    velocity_deadband: float = _p(0.02, "rad/s", "paper_smooth: below this |omega| the friction sign follows the reference velocity", ge=0)
+
+
+@dataclass(frozen=True)
 class Controller:
     """The controller and its gains (output shaft unless ``gains_referred_to: motor``)."""
 
@@ -211,6 +232,9 @@ class Controller:
                                 choices=("output", "motor"))
     acceleration_feedforward: bool = _p(True, "-", "add I*theta_dd_d of eq (42)")
     inertia: float | None = _p(None, "kg*m^2", "I assumed by the controller (default: plant.load_inertia)", gt=0, optional=True)
+    use_friction_hat: bool = _p(True, "-", "add F_hat of eq (42) (variants that have a friction observer)")
+    use_w_hat: bool = _p(True, "-", "subtract w_hat of eq (42) (variants that have a transmitted-torque observer)")
+    observer: Observer = field(default_factory=Observer)
 
     def kp_output(self, gear_ratio: float) -> float:
         """K_P on the output shaft [N*m/rad]."""
@@ -253,7 +277,7 @@ class Scenario:
 # --------------------------------------------------------------------------------------------------
 # loading and validation
 
-_SECTION_TYPES = {Sim, Motors, Friction, Backlash, Plant, Encoder, Sensors, Controller, Metrics, Scenario}
+_SECTION_TYPES = {Sim, Motors, Friction, Backlash, Plant, Encoder, Sensors, Observer, Controller, Metrics, Scenario}
 
 
 def _check_scalar(key: str, value: Any, ftype: Any, meta: Mapping[str, Any]) -> Any:
@@ -368,6 +392,22 @@ def _validate_cross(sc: Scenario) -> Scenario:
         raise ScenarioError("controller.kind", sc.controller.kind, "one of " + ", ".join(_controller_kinds()))
     if sc.controller.inertia is None:
         sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, inertia=sc.plant.load_inertia))
+    ob = sc.controller.observer
+    fills = {"coulomb": sc.plant.friction.coulomb, "stiction": sc.plant.friction.stiction,
+             "viscous": sc.plant.friction.viscous, "stribeck": sc.plant.friction.stribeck, "inertia": sc.plant.load_inertia,
+             "stiffness": sc.plant.backlash.stiffness, "half_width": sc.plant.backlash.half_width}
+    fills = {k: v for k, v in fills.items() if getattr(ob, k) is None}
+    if fills:
+        ob = dataclasses.replace(ob, **fills)
+    if ob.b is None:
+        # eq (20) with b = 2a/pi gives F_hat = a^3*mu_hat, i.e. the breakaway torque at rest (docs/paper.md)
+        assert ob.coulomb is not None
+        a = ob.coulomb / ob.sigma0
+        if a <= 0:
+            raise ScenarioError("controller.observer.coulomb", ob.coulomb, "> 0 to derive b = 2*a/pi (a = alpha0/sigma0); or set controller.observer.b")
+        ob = dataclasses.replace(ob, b=2.0 * a / math.pi)
+    if ob is not sc.controller.observer:
+        sc = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, observer=ob))
     return sc
 
 
@@ -410,7 +450,11 @@ def read_scenario_source(source: str | Path) -> tuple[dict[str, Any], str]:
 
 
 def apply_override(raw: dict[str, Any], assignment: str) -> None:
-    """Apply one ``KEY=VALUE`` (dotted key, YAML-parsed value) to a raw scenario mapping, in place."""
+    """Apply one ``KEY=VALUE`` (dotted key, YAML-parsed value) to a raw scenario mapping, in place.
+
+    Setting ``reference.kind`` to another kind replaces the whole reference section by that kind's
+    defaults (later ``--set reference.*`` then apply to it).
+    """
     if "=" not in assignment:
         raise ScenarioError("--set", assignment, "KEY=VALUE with a dotted key, e.g. plant.friction.coulomb=6.0")
     key, text = assignment.split("=", 1)
@@ -421,6 +465,9 @@ def apply_override(raw: dict[str, Any], assignment: str) -> None:
         value = yaml_load(text) if text.strip() else None
     except yaml.YAMLError:
         raise ScenarioError(key, text, "a YAML value (number, string, true/false, [list], {mapping})") from None
+    if key == "reference.kind" and isinstance(raw.get("reference"), dict) and raw["reference"].get("kind", "sine") != value:
+        # a new kind starts a fresh reference section: the old kind's keys mean nothing for it
+        raw["reference"] = {}
     node = raw
     parts = key.split(".")
     for i, part in enumerate(parts[:-1]):

@@ -81,8 +81,8 @@ class SensorBank:
         self.gear_ratio = gear_ratio
         fc = cfg.velocity_filter_hz
         alpha = 1.0 - math.exp(-2.0 * math.pi * fc * control_period) if fc > 0 else 1.0
-        self.load = _Channel(cfg.load_encoder, rng_load.normal(0.0, cfg.load_encoder.noise_std or 1.0, n_samples) * cfg.load_encoder.noise_std, alpha)
-        self.motor = _Channel(cfg.motor_encoder, rng_motor.normal(0.0, cfg.motor_encoder.noise_std or 1.0, n_samples) * cfg.motor_encoder.noise_std, alpha)
+        self.load = _Channel(cfg.load_encoder, rng_load.standard_normal(n_samples) * cfg.load_encoder.noise_std, alpha)
+        self.motor = _Channel(cfg.motor_encoder, rng_motor.standard_normal(n_samples) * cfg.motor_encoder.noise_std, alpha)
         self.meas = Measurement()
 
     def _read(self, ch: _Channel, k: int, theta: float) -> tuple[float, float]:

@@ -1,0 +1,94 @@
+"""The command line: outputs, exit statuses, one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from actuator_bench.laws import dead_zone_torque, tustin_friction
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "actuator_bench", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def test_run_writes_scenario_traces_metrics(tmp_path):
+    r = cli("run", "paper_simulation", "--out", str(tmp_path), "--set", "sim.duration=1.0")
+    assert r.returncode == 0, r.stderr
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    for k in ("rms_error", "max_error", "u_rms", "steps", "wall_time_s", "realtime_factor"):
+        assert k in m
+    assert m["steps"] == 2000
+    assert "duration: 1.0" in (tmp_path / "scenario.yaml").read_text()
+
+
+@pytest.mark.parametrize("override", ["sim.nope=1", "sim.timestep=0", "sim.control_period=0.0007",
+                                      "plant.load_inertia=-2", "plant.friction.coulomb=.nan", "controller.kd=[1, 2]"])
+def test_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path, override):
+    r = cli("run", "paper_simulation", "--out", str(tmp_path), "--set", override)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr
+    assert override.split("=")[0] in lines[0]
+
+
+def test_unknown_yaml_key_in_a_file_exits_2(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text("name: x\nplant:\n  friction: {coulomb: 3.0, stickiness: 1.0}\n")
+    r = cli("run", str(p), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "plant.friction.stickiness" in r.stderr
+
+
+def test_missing_scenario_exits_2():
+    r = cli("run", "no_such_scenario")
+    assert r.returncode == 2 and "no_such_scenario" in r.stderr
+
+
+def test_diverging_run_exits_3_says_when_and_writes_what_it_had(tmp_path):
+    r = cli("run", "paper_simulation", "--out", str(tmp_path), "--set", "sim.duration=1",
+            "--set", "controller.kp=1e9", "--set", "plant.motors.torque_limit=1e12")
+    assert r.returncode == 3
+    assert "diverged at t=" in r.stderr and "step" in r.stderr
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["status"] == "diverged"
+    with np.load(tmp_path / "traces.npz") as z:
+        assert z["time"].size == m["diverged_at_step"]
+
+
+def test_probe_friction_csv_against_eq2_computed_independently(tmp_path):
+    vals = dict(coulomb=5.0, stiction=2.5, viscous=9.0, stribeck=40.0)
+    sets = [x for k, v in vals.items() for x in ("--set", f"plant.friction.{k}={v}")]
+    r = cli("probe", "friction", "paper_simulation", "--out", str(tmp_path), *sets)
+    assert r.returncode == 0, r.stderr
+    with (tmp_path / "friction.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["omega", "torque_measured", "torque_model"]
+    w = np.array([float(x["omega"]) for x in rows])
+    meas = np.array([float(x["torque_measured"]) for x in rows])
+    a = np.abs(w)
+    ref = np.sign(w) * (vals["coulomb"] + vals["stiction"] * np.exp(-vals["stribeck"] * a) + vals["viscous"] * a)
+    assert np.allclose(ref, tustin_friction(w, **vals))
+    assert np.abs(meas - ref).max() <= 0.01 * (vals["coulomb"] + vals["stiction"])
+    assert "worst" in r.stdout
+
+
+def test_probe_backlash_csv_against_dead_zone_computed_independently(tmp_path):
+    r = cli("probe", "backlash", "paper_simulation", "--out", str(tmp_path),
+            "--set", "plant.backlash.half_width=0.004", "--set", "plant.backlash.stiffness=2.5e4")
+    assert r.returncode == 0, r.stderr
+    with (tmp_path / "backlash.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["delta_theta", "torque_measured", "torque_model"]
+    d = np.array([float(x["delta_theta"]) for x in rows])
+    meas = np.array([float(x["torque_measured"]) for x in rows])
+    j0, K = 0.004, 2.5e4
+    ref = np.where(np.abs(d) > j0, K * (d - j0 * np.sign(d)), 0.0)
+    assert np.allclose(ref, dead_zone_torque(d, K, j0))
+    inside, outside = np.abs(d) < 0.95 * j0, np.abs(d) > 1.05 * j0
+    assert np.abs(meas[inside]).max() <= 0.01 * K * j0
+    assert np.all(np.abs(meas[outside] - ref[outside]) <= 0.02 * np.abs(ref[outside]))
