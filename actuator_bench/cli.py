@@ -7,6 +7,7 @@ Examples::
 
     actuator-bench run paper_simulation --out runs/paper
     actuator-bench run my.yaml --set plant.backlash.half_width=0.02 --set controller.kp=20
+    actuator-bench compare paper_simulation --variants pd,paper --out runs/cmp
     actuator-bench probe friction paper_simulation --out runs/probe
     actuator-bench probe backlash paper_simulation --out runs/probe
 """
@@ -76,6 +77,11 @@ def _parser() -> argparse.ArgumentParser:
     scenario_args(r)
     r.add_argument("--out", type=Path, default=None, help="output directory (default runs/<scenario name>)")
 
+    c = sub.add_parser("compare", help="run a scenario once per controller variant; print a table, write compare.json")
+    scenario_args(c)
+    c.add_argument("--out", type=Path, default=None, help="output directory (default runs/compare_<scenario name>)")
+    c.add_argument("--variants", default=None, metavar="A,B,...", help="controller variants (default: all registered)")
+
     pr = sub.add_parser("probe", help="measure friction or backlash through the physics")
     pr.add_argument("what", choices=("friction", "backlash"))
     scenario_args(pr)
@@ -106,6 +112,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"u_rms {m['u_rms']:.6g} N*m, {m['steps']} steps in {m['wall_time_s']:.3f} s "
           f"({m['realtime_factor']:.1f}x real time) -> {out}")
     return EXIT_OK
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare, format_table, parse_variants, write_compare
+    from .runner import run_scenario
+
+    sc = _load(args)
+    variants = parse_variants(args.variants)
+    out = args.out or Path("runs") / f"compare_{sc.name}"
+
+    def run_one(scv: Scenario, name: str):
+        bar = Progress(f"{sc.name}/{name}")
+        try:
+            return run_scenario(scv, progress=bar)
+        finally:
+            bar.close()
+
+    results = compare(sc, variants, run_one)
+    path = write_compare(results, out, sc.name)
+    print(format_table(results))
+    print(f"-> {path}")
+    bad = [n for n, r in results.items() if r.diverged is not None]
+    for n in bad:
+        sys.stderr.write(f"actuator-bench: variant {n}: {results[n].diverged}\n")
+    return EXIT_DIVERGED if bad else EXIT_OK
 
 
 def _cmd_probe(args: argparse.Namespace) -> int:
@@ -140,6 +171,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_run(args)
         if args.command == "probe":
             return _cmd_probe(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
     except ScenarioError as exc:
         sys.stderr.write(f"actuator-bench: error: {exc}\n")
         return EXIT_BAD_INPUT

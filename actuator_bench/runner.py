@@ -27,7 +27,7 @@ import json
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -80,8 +80,29 @@ class RunResult:
 ProgressFn = Callable[[int, int], None]
 
 
-def run_scenario(sc: Scenario, progress: ProgressFn | None = None, plant_factory: Callable[[BuiltModel, Scenario], Plant] = Plant) -> RunResult:
-    """Simulate scenario ``sc``; ``progress(done, total)`` is called every few hundred steps."""
+class RunObserver(Protocol):
+    """Something that watches a run as it goes (a live sink such as rerun).
+
+    ``start`` is called once before the first step, ``chunk`` every ``chunk_steps`` recorded rows
+    with a read-only view of the new rows (columns in ``columns`` order) and the index of its first
+    row, ``finish`` once at the end with the final traces (also after a divergence).
+    """
+
+    def start(self, scenario: Scenario, built: BuiltModel, columns: tuple[str, ...], n_samples: int) -> None: ...
+
+    def chunk(self, rows: np.ndarray, first_row: int) -> None: ...
+
+    def finish(self, traces: dict[str, np.ndarray], metrics: dict[str, Any]) -> None: ...
+
+
+def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
+                 plant_factory: Callable[[BuiltModel, Scenario], Plant] = Plant,
+                 observers: Sequence[RunObserver] = (), chunk_steps: int = 1000) -> RunResult:
+    """Simulate scenario ``sc``.
+
+    ``progress(done, total)`` is called every few hundred steps; each of ``observers`` gets the new
+    rows every ``chunk_steps`` control steps (see :class:`RunObserver`).
+    """
     built = build_model(sc)
     plant = plant_factory(built, sc)
     n = sc.sim.n_control
@@ -99,6 +120,9 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None, plant_factory
     diverged: SimulationDiverged | None = None
     u_last = 0.0
     report_every = 500
+    for obs in observers:
+        obs.start(sc, built, rec.columns, n)
+    sent = 0
     wall0 = _time.perf_counter()
     for k in range(n):
         t = t_list[k]
@@ -129,6 +153,11 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None, plant_factory
         rec.append(row)
         if progress is not None and k % report_every == 0:
             progress(k, n)
+        if observers and rec.n - sent >= chunk_steps:
+            view = rec.buf[sent:rec.n]
+            for obs in observers:
+                obs.chunk(view, sent)
+            sent = rec.n
     wall = _time.perf_counter() - wall0
     if progress is not None:
         progress(rec.n, n)
@@ -148,6 +177,13 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None, plant_factory
     if diverged is not None:
         metrics.update({"diverged_at_time": diverged.time, "diverged_at_step": diverged.step,
                         "diverged_reason": diverged.reason})
+    if observers:
+        if rec.n > sent:
+            view = rec.buf[sent:rec.n]
+            for obs in observers:
+                obs.chunk(view, sent)
+        for obs in observers:
+            obs.finish(traces, metrics)
     return RunResult(sc, traces, metrics, diverged, built)
 
 

@@ -1,0 +1,35 @@
+"""The CLI finds the MJCF from a checkout and from an installed wheel."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_checkout_model_path_is_the_top_level_models_dir():
+    from actuator_bench.model import model_path
+
+    assert model_path() == ROOT / "models" / "actuator.xml"
+
+
+def test_wheel_ships_the_mjcf_and_an_installed_copy_uses_it(tmp_path):
+    wheels = tmp_path / "wheels"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(ROOT)],
+                   check=True, capture_output=True, timeout=300)
+    (whl,) = wheels.glob("actuator_bench-*.whl")
+    with zipfile.ZipFile(whl) as z:
+        assert "actuator_bench/models/actuator.xml" in z.namelist()
+        assert "actuator_bench/scenarios/paper_simulation.yaml" in z.namelist()
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(whl)],
+                   check=True, capture_output=True, timeout=300)
+    code = ("import actuator_bench.model as m, sys; p = m.model_path(); print(p); "
+            "from actuator_bench.scenario import load_scenario; m.build_model(load_scenario('paper_simulation'))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                       env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"})
+    assert r.returncode == 0, r.stderr
+    assert Path(r.stdout.strip()) == target / "actuator_bench" / "models" / "actuator.xml"
