@@ -53,6 +53,10 @@ class Plant:
         ids = list(built.motor_ids)
         self._motor_slice = slice(min(ids), max(ids) + 1) if ids == list(range(min(ids), max(ids) + 1)) else None
         self._motor_ids = np.array(ids, dtype=int)
+        # live views of MjData arrays, resolved once
+        self._qpos, self._qvel = self.d.qpos, self.d.qvel
+        self._qfrc_applied, self._qfrc_constraint = self.d.qfrc_applied, self.d.qfrc_constraint
+        self._qfrc_damper, self._qfrc_actuator = self.d.qfrc_damper, self.d.qfrc_actuator
         # forces computed at the start of the last control period (state at t_k)
         self.friction_true = 0.0
         self.torque_transmitted = 0.0
@@ -70,18 +74,23 @@ class Plant:
 
     # ---------------------------------------------------------------- stepping
     def advance(self) -> None:
-        """One control period: ``substeps`` physics steps with the Stribeck term updated each step."""
+        """One control period: ``substeps`` physics steps with the Stribeck term updated each step.
+
+        The forces recorded (``friction_true``, ``torque_transmitted``, ``u_applied``) are those of
+        the first substep, which MuJoCo computed from the state at the start of the period.
+        """
         m, d, ir = self.m, self.d, self.ir
-        qvel, qfrc_applied = d.qvel, d.qfrc_applied
-        for i in range(self.substeps):
-            qfrc_applied[ir] = stribeck_passive(qvel[ir], self.stiction, self.stribeck)
+        qvel, qfrc_applied = self._qvel, self._qfrc_applied
+        s1, beta = self.stiction, self.stribeck
+        qfrc_applied[ir] = stribeck_passive(qvel[ir], s1, beta)
+        mujoco.mj_step(m, d)
+        self.stribeck_torque = qfrc_applied[ir]
+        self.friction_true = -(self._qfrc_constraint[ir] + self._qfrc_damper[ir] + qfrc_applied[ir])
+        self.torque_transmitted = -self._qfrc_constraint[self.isl]
+        self.u_applied = self._qfrc_actuator[ir]
+        for _ in range(self.substeps - 1):
+            qfrc_applied[ir] = stribeck_passive(qvel[ir], s1, beta)
             mujoco.mj_step(m, d)
-            if i == 0:
-                # forces of the first substep were computed from the state at t_k
-                self.stribeck_torque = qfrc_applied[ir]
-                self.friction_true = -(d.qfrc_constraint[ir] + d.qfrc_damper[ir] + qfrc_applied[ir])
-                self.torque_transmitted = -d.qfrc_constraint[self.isl]
-                self.u_applied = d.qfrc_actuator[ir]
 
     def step_physics(self) -> None:
         """One physics step (probes): the Stribeck term applied, no force bookkeeping."""
@@ -91,7 +100,7 @@ class Plant:
     # ---------------------------------------------------------------- truth
     def state(self) -> tuple[float, float, float, float]:
         """(theta_reducer, omega_reducer, delta_theta, delta_omega) [rad, rad/s]."""
-        q, v = self.d.qpos, self.d.qvel
+        q, v = self._qpos, self._qvel
         return q[self.qr], v[self.ir], q[self.qs], v[self.isl]
 
     def warnings(self) -> int:

@@ -144,24 +144,24 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
         if extra:
             row = row + tuple(ctrl.signals().values())
         u_last = u_cmd
-        if warn_view.tobytes() != no_warning or not plant.finite():
-            reason = plant.warning_text() or "non-finite state"
-            if u_cmd != u_cmd:
-                reason += " (controller output is NaN)"
-            diverged = SimulationDiverged(t, k, reason)
+        # MuJoCo flags (and resets) any NaN/inf/huge value of qpos, qvel, qacc or ctrl as a warning
+        if warn_view.tobytes() != no_warning:
+            diverged = SimulationDiverged(t, k, plant.warning_text())
             break
         rec.append(row)
-        if progress is not None and k % report_every == 0:
-            progress(k, n)
-        if observers and rec.n - sent >= chunk_steps:
-            view = rec.buf[sent:rec.n]
-            for obs in observers:
-                obs.chunk(view, sent)
-            sent = rec.n
+        if k % report_every == 0:
+            if progress is not None:
+                progress(k, n)
+            if observers and len(rec) - sent >= chunk_steps:
+                rec.flush()
+                view = rec.buf[sent:rec.n]
+                for obs in observers:
+                    obs.chunk(view, sent)
+                sent = rec.n
     wall = _time.perf_counter() - wall0
+    traces = rec.arrays()
     if progress is not None:
         progress(rec.n, n)
-    traces = rec.arrays()
     metrics: dict[str, Any] = {}
     if rec.n:
         metrics.update(tracking_metrics(traces, sc.metrics.settle, sc.plant.torque_limit_output))
