@@ -82,6 +82,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--out", type=Path, default=None, help="output directory (default runs/compare_<scenario name>)")
     c.add_argument("--variants", default=None, metavar="A,B,...", help="controller variants (default: all registered)")
 
+    a = sub.add_parser("analyze", help="eigenvalues and Lyapunov matrix of the corrected eq (47) closed loop")
+    scenario_args(a)
+    a.add_argument("--json", action="store_true", help="print the full result as JSON")
+    a.add_argument("--dtheta-dot-range", default=None, metavar="LO,HI",
+                   help="|d(delta_theta)/dt| range [rad/s] (default: what a run of the scenario visits)")
+
     pr = sub.add_parser("probe", help="measure friction or backlash through the physics")
     pr.add_argument("what", choices=("friction", "backlash"))
     scenario_args(pr)
@@ -139,6 +145,50 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return EXIT_DIVERGED if bad else EXIT_OK
 
 
+def _visited_dtheta_dot(sc: Scenario) -> tuple[float, float]:
+    """|d delta_theta/dt| range [rad/s] a run of ``sc`` visits: 5th percentile of the nonzero values to the max."""
+    import numpy as np
+
+    from .runner import run_scenario
+
+    v = np.abs(run_scenario(sc).traces["delta_omega"])
+    v = v[v > 1e-9]
+    if v.size == 0:
+        return (1e-4, 1e-3)
+    return (max(float(np.quantile(v, 0.05)), 1e-6), float(v.max()))
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from .analysis import analyze
+
+    sc = _load(args)
+    if args.dtheta_dot_range is not None:
+        try:
+            lo, hi = (float(x) for x in args.dtheta_dot_range.split(","))
+        except ValueError:
+            raise ScenarioError("--dtheta-dot-range", args.dtheta_dot_range, "LO,HI in rad/s") from None
+        if not (0 < lo <= hi) or hi != hi or hi == float("inf"):
+            raise ScenarioError("--dtheta-dot-range", args.dtheta_dot_range, "finite 0 < LO <= HI in rad/s")
+        rng, origin = (lo, hi), "given"
+    else:
+        rng, origin = _visited_dtheta_dot(sc), f"visited by a run of {sc.name}"
+    res = analyze(sc, rng)
+    res["dtheta_dot_range_origin"] = origin
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return EXIT_OK
+    g = res["gains"]
+    print(f"{sc.name}: eq (47) corrected, Kp = {g['kp']:g} N*m/rad, Kd = {g['kd']:g} N*m*s/rad, I = {g['inertia']:g} kg*m^2")
+    print(f"|d dtheta/dt| in [{rng[0]:.3g}, {rng[1]:.3g}] rad/s ({origin})")
+    for row in res["per_dtheta_dot"]:
+        eig = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in row["eigenvalues"])
+        print(f"  |d dtheta/dt| = {row['dtheta_dot']:.3g}: eig(A) = {eig}; P > 0: {row['P_positive']}; decay rate {row['decay_rate']:.4g} 1/s")
+    c = res["with_correction_eq46"]
+    print(f"with eq (46) (rho = {c['rho']:g}): stable {c['kd']['stable']} (Kd only), {c['kd_plus_viscous']['stable']} (Kd + alpha2); rho_max (Kd only) = {c['rho_max_kd_only']:.4g}")
+    print(f"stable: {res['stable']}")
+    return EXIT_OK
+
+
 def _cmd_probe(args: argparse.Namespace) -> int:
     from .probes import probe_backlash, probe_friction
 
@@ -173,6 +223,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_probe(args)
         if args.command == "compare":
             return _cmd_compare(args)
+        if args.command == "analyze":
+            return _cmd_analyze(args)
     except ScenarioError as exc:
         sys.stderr.write(f"actuator-bench: error: {exc}\n")
         return EXIT_BAD_INPUT

@@ -121,7 +121,8 @@ class Eq42:
     """
 
     def __init__(self, sc: Scenario, *, sign_source: str = "measured", viscous_source: str = "measured",
-                 dz_excitation: str = "error", w_hat_sign: float = 1.0) -> None:
+                 dz_excitation: str = "error", w_hat_sign: float = 1.0, keep_correction: bool = False,
+                 apply_w_hat: bool = True) -> None:
         c = sc.controller
         o = c.observer
         n = sc.plant.gear_ratio
@@ -131,7 +132,7 @@ class Eq42:
         self.kd = c.kd_output(n)
         self.inertia = c.inertia if c.acceleration_feedforward else 0.0
         self.use_f = c.use_friction_hat
-        self.use_w = c.use_w_hat
+        self.use_w = c.use_w_hat and apply_w_hat
         self.gear = n
         self.dt = sc.sim.control_period
         self.sign_source = sign_source
@@ -139,7 +140,8 @@ class Eq42:
         self.dz_gap = dz_excitation == "gap"
         self.deadband = o.velocity_deadband
         self.w_hat_sign = w_hat_sign
-        self.fo = FrictionObserver(o.coulomb, o.stiction, o.viscous, o.sigma0, o.lambda_over_theta_s, o.b, o.rho)
+        self.fo = FrictionObserver(o.coulomb, o.stiction, o.viscous, o.sigma0, o.lambda_over_theta_s, o.b, o.rho,
+                                   keep_correction)
         self.dz = DeadZoneObserver(o.viscous, o.theta0, o.inertia, o.k, o.half_width)
         self.tt = TransmittedTorqueObserver(o.stiffness, o.gamma)
         self.e = 0.0
@@ -194,8 +196,31 @@ def _paper(sc: Scenario) -> Eq42:
 
 @register("paper_smooth")
 def _paper_smooth(sc: Scenario) -> Eq42:
-    """Eq (42) with sign(theta_dot) made robust near zero velocity (see module docs)."""
-    return Eq42(sc, sign_source="deadband", viscous_source="reference", dz_excitation="gap")
+    """Eq (42) corrected where the literal form fails on this plant (measured, see docs/paper.md):
+
+    1. sign(theta_dot) of eq (19): the measured sign while |omega_load_meas| >= observer.velocity_deadband,
+       the reference velocity's sign below it. The literal sign of the differentiated load angle
+       flips on every stick, backlash bounce or noise count near a reversal; each flip resets
+       mu_hat (eq 19's initial condition) and swings F_hat by 2x the breakaway: chatter.
+    2. alpha2*theta_dot of eq (20) from the reference velocity: the measured-velocity form cancels
+       the plant's own viscous damping (positive feedback), leaving Kd = 5 alone on 10.77 kg*m^2.
+    3. the correction -rho*e of eq (46) survives velocity reversals (only the nominal part of
+       mu_hat is re-initialised), so it acts as the leaky integral the Lyapunov argument asks for.
+    4. -w_hat of eq (42) is not applied (the observers still run and are recorded): on a
+       torque-driven reducer the transmitted torque is whatever U - F leaves, and -w_hat is a
+       +-K*j*(1 - e^(-gamma*|dtheta|)) ~ 18 N*m torque opposing motion in contact that flips with
+       the direct/reverse mode when dtheta_dot ~ 0 (variant ``paper_smooth_w`` keeps it).
+    The dead-zone observer is driven by the measured gap |dtheta_meas| - j_hat instead of e.
+    """
+    return Eq42(sc, sign_source="deadband", viscous_source="reference", dz_excitation="gap",
+                keep_correction=True, apply_w_hat=False)
+
+
+@register("paper_smooth_w")
+def _paper_smooth_w(sc: Scenario) -> Eq42:
+    """``paper_smooth`` with the -w_hat term of eq (42) applied (``controller.use_w_hat``), to measure what it does."""
+    return Eq42(sc, sign_source="deadband", viscous_source="reference", dz_excitation="gap",
+                keep_correction=True, apply_w_hat=True)
 
 
 class CoulombFF:
@@ -234,3 +259,82 @@ class CoulombFF:
 @register("coulomb_ff")
 def _coulomb_ff(sc: Scenario) -> CoulombFF:
     return CoulombFF(sc)
+
+
+#: closed-loop bandwidth omega_c [rad/s] of the ``pid`` variant, chosen by the procedure in :class:`PID`
+PID_BANDWIDTH = 20.0
+
+
+class PID:
+    """PID with conditional-integration anti-windup, same torque limit as the motors; no friction model.
+
+    U = -Kp*e - Kd*e_dot - Ki*integral(e) + I*theta_dd_d, clipped to +-plant.torque_limit_output;
+    the integral is frozen while the command is clipped and e would push it further (anti-windup).
+
+    Tuning procedure (reproducible: ``scripts``-free, a loop over :func:`pid_gains`):
+      1. gains by pole placement on the rigid nominal model J*theta_dd = U (J = controller.inertia):
+         a triple closed-loop pole at -omega_c gives Kp = 3*J*omega_c^2, Kd = 3*J*omega_c,
+         Ki = J*omega_c^3 (:func:`pid_gains`);
+      2. omega_c swept over {1, 2, 3, 5, 7, 10, 15, 20, 30} rad/s on the ``paper_simulation`` plant
+         with a reference it is NOT evaluated on: a chirp 0.05 -> 0.5 Hz, amplitude 0.5 rad, 20 s
+         (``reference.kind=chirp reference.amplitude=0.5 reference.f1=0.5``; the default chirp to
+         1 Hz at 1 rad needs 425 N*m of I*theta_dd, beyond the 180 N*m limit, so it cannot rank gains);
+      3. omega_c = the sweep value with the least rms_error among runs that neither diverge nor
+         sit at the torque limit more than 1 % of the time. Measured rms_error [rad]:
+         1: 0.226, 2: 0.111, 3: 0.059, 5: 0.020, 7: 0.0089, 10: 0.0035, 15: 0.0011, 20: 0.00055,
+         30: 0.0012 (at the limit 54 % of the time, chattering) -> omega_c = 20 rad/s
+         (:data:`PID_BANDWIDTH`; Kp = 12924 N*m/rad, Ki = 86160 N*m/(rad*s), Kd = 646 N*m*s/rad).
+    The controller's Kp/Kd keys are not used by this variant (they are the paper's PD gains).
+    """
+
+    def __init__(self, kp: float, ki: float, kd: float, inertia: float, limit: float, dt: float) -> None:
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.inertia = inertia
+        self.limit = limit
+        self.dt = dt
+        self.integral = 0.0
+        self.u = 0.0
+
+    def update(self, meas: Measurement) -> float:
+        e = meas.theta_load - meas.theta_ref
+        e_dot = meas.omega_load - meas.omega_ref
+        u_free = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref
+        u = u_free - self.ki * (self.integral + e * self.dt)
+        lim = self.limit
+        if (u > lim and e < 0.0) or (u < -lim and e > 0.0):
+            pass  # anti-windup: integrating would push further into the limit
+        else:
+            self.integral += e * self.dt
+        u = u_free - self.ki * self.integral
+        if u > lim:
+            u = lim
+        elif u < -lim:
+            u = -lim
+        self.u = u
+        return u
+
+    def signals(self) -> dict[str, float]:
+        return {"friction_hat": 0.0, "mu_hat": 0.0, "j_hat": 0.0, "w_hat": 0.0}
+
+
+def pid_gains(inertia: float, omega_c: float) -> tuple[float, float, float]:
+    """(Kp, Ki, Kd) placing a triple pole at -omega_c [rad/s] for J = ``inertia`` [kg*m^2].
+
+    >>> pid_gains(1.0, 2.0)
+    (12.0, 8.0, 6.0)
+    """
+    return 3.0 * inertia * omega_c ** 2, inertia * omega_c ** 3, 3.0 * inertia * omega_c
+
+
+def make_pid(sc: Scenario, omega_c: float = PID_BANDWIDTH) -> PID:
+    """The ``pid`` variant for scenario ``sc`` at bandwidth ``omega_c`` [rad/s] (tuning uses other values)."""
+    c = sc.controller
+    assert c.inertia is not None
+    kp, ki, kd = pid_gains(c.inertia, omega_c)
+    return PID(kp, ki, kd, c.inertia if c.acceleration_feedforward else 0.0, sc.plant.torque_limit_output,
+               sc.sim.control_period)
+
+
+@register("pid")
+def _pid(sc: Scenario) -> PID:
+    return make_pid(sc)

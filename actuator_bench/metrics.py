@@ -37,3 +37,15 @@ def tracking_metrics(tr: Mapping[str, np.ndarray], settle: float, torque_limit: 
         "saturation_fraction": float(np.mean(np.abs(uc) > torque_limit * (1 + 1e-12))) if uc.size else float("nan"),
         "samples_scored": int(e.size),
     }
+
+
+def estimation_metrics(tr: Mapping[str, np.ndarray], settle: float) -> dict[str, float]:
+    """rms of the observers' errors [N*m]: F_hat vs friction_true, w_hat vs w_true (NaN without them)."""
+    sel = tr["time"] >= settle - 1e-12
+    out = {}
+    for name, est, true in (("friction_rms_error", "friction_hat", "friction_true"), ("w_rms_error", "w_hat", "w_true")):
+        if est in tr and true in tr and sel.any():
+            out[name] = _rms(tr[est][sel] - tr[true][sel])
+        else:
+            out[name] = float("nan")
+    return out

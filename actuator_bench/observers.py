@@ -59,16 +59,19 @@ class FrictionObserver:
     its initial condition mu_hat(0) = alpha0(eq 15)/a^3*sign = breakaway/a^3*sign is the value at
     the start of a motion. So whenever the sign handed to :meth:`update` changes (including to or
     from 0), mu_hat is reset to breakaway/a^3 * new sign; a sign of 0 (at rest) gives mu_hat = 0
-    and F_hat = alpha2*theta_dot = 0. Between resets mu_hat follows eq (19) (+ correction):
+    and F_hat = alpha2*theta_dot = 0. Eq (19) + correction is linear, so mu_hat = nominal part +
+    correction part ``mu_corr`` (driven by -rho*e only); the literal reset clears both, with
+    ``keep_correction=True`` the reset re-initialises the nominal part only (the correction
+    estimates a model error, which a velocity reversal does not remove). Between resets mu_hat follows eq (19) (+ correction):
     from breakaway it decays to the Coulomb level coulomb/a^3 with rate ``rate`` - the closed form
     of eq (18) when e = 0 (:func:`actuator_bench.laws.mu_hat_closed_form`).
     """
 
     __slots__ = ("coulomb", "breakaway", "viscous", "a", "b", "rate", "rho", "gain", "rho_mu",
-                 "mu_hat", "s", "F_hat", "_dt", "_E", "_G")
+                 "keep_correction", "mu_hat", "mu_corr", "s", "F_hat", "_dt", "_E", "_G")
 
     def __init__(self, coulomb: float, stiction: float, viscous: float, sigma0: float, rate: float,
-                 b: float | None = None, rho: float = 0.0) -> None:
+                 b: float | None = None, rho: float = 0.0, keep_correction: bool = False) -> None:
         if coulomb <= 0 or sigma0 <= 0 or rate <= 0:
             raise ValueError("FrictionObserver: coulomb, sigma0 and rate must be > 0")
         self.coulomb = coulomb
@@ -82,6 +85,9 @@ class FrictionObserver:
         self.gain = 0.5 * math.pi * self.b * self.a * self.a
         #: the paper's rho [N*m/(rad^4*s)]
         self.rho_mu = rho / self.gain
+        self.keep_correction = keep_correction
+        #: the part of mu_hat due to the correction -rho*e (eq 19 is linear: mu_hat = nominal + this)
+        self.mu_corr = 0.0
         self.mu_hat = 0.0
         self.s = 0.0
         self.F_hat = 0.0
@@ -89,9 +95,11 @@ class FrictionObserver:
         self._E = self._G = 0.0
 
     def reset(self, sign_v: float) -> None:
-        """mu_hat = breakaway/a^3 * sign_v: the initial condition of eq (19)."""
+        """mu_hat = breakaway/a^3 * sign_v: the initial condition of eq (19) (+ the kept correction, if kept)."""
         self.s = sign_v
-        self.mu_hat = self.breakaway / self.a ** 3 * sign_v
+        if not self.keep_correction:
+            self.mu_corr = 0.0
+        self.mu_hat = self.breakaway / self.a ** 3 * sign_v + self.mu_corr
 
     def update(self, sign_v: float, omega: float, e: float, dt: float) -> float:
         """Advance one period and return F_hat [N*m].
@@ -107,10 +115,10 @@ class FrictionObserver:
                 self._E = math.exp(-self.rate * dt)
                 self._G = (1.0 - self._E) / self.rate
             mu_ss = self.coulomb / self.a ** 3 * sign_v
-            mu = mu_ss + (self.mu_hat - mu_ss) * self._E
+            mu_nom = mu_ss + (self.mu_hat - self.mu_corr - mu_ss) * self._E
             if self.rho_mu != 0.0:
-                mu -= self.rho_mu * e * self._G
-            self.mu_hat = mu
+                self.mu_corr = self.mu_corr * self._E - self.rho_mu * e * self._G
+            self.mu_hat = mu_nom + self.mu_corr
         self.F_hat = self.gain * self.mu_hat + self.viscous * omega
         return self.F_hat
 

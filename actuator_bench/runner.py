@@ -33,7 +33,7 @@ import numpy as np
 
 from .controllers import make_controller
 from .errors import SimulationDiverged
-from .metrics import tracking_metrics
+from .metrics import estimation_metrics, tracking_metrics
 from .model import BuiltModel, build_model
 from .plant import Plant
 from .recorder import Recorder
@@ -160,11 +160,14 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
                 sent = rec.n
     wall = _time.perf_counter() - wall0
     traces = rec.arrays()
+    # w of eq (3) as the physics produced it: the nonlinear part C - K*dtheta
+    traces["w_true"] = traces["torque_transmitted"] - sc.plant.backlash.stiffness * traces["delta_theta"]
     if progress is not None:
         progress(rec.n, n)
     metrics: dict[str, Any] = {}
     if rec.n:
         metrics.update(tracking_metrics(traces, sc.metrics.settle, sc.plant.torque_limit_output))
+        metrics.update(estimation_metrics(traces, sc.metrics.settle))
     metrics.update({
         "steps": rec.n * sc.sim.substeps,
         "control_steps": rec.n,

@@ -205,7 +205,7 @@ class Observer:
     """Parameters the observers of section III assume (None = the plant's value, filled at validation)."""
 
     lambda_over_theta_s: float = _p(10.0, "1/s", "lambda/|theta_dot_s| of eq (17)-(19), decay rate of mu_hat [paper]", gt=0)
-    rho: float = _p(0.0, "N*m/(rad*s)", "correction gain of eq (46) expressed on F_hat: the paper's rho times a^3 (0 = off)", ge=0)
+    rho: float = _p(1000.0, "N*m/(rad*s)", "correction gain of eq (46) expressed on F_hat: the paper's rho times pi*b*a^2/2 (0 = off)", ge=0)
     b: float | None = _p(None, "rad", "b of eq (6)/(20) (default 2*a/pi: F_hat = breakaway at rest, see docs/paper.md)", gt=0, optional=True)
     k: float = _p(50.0, "1/s^2", "correction gain k of eq (22) on the dead-zone magnitude observer", ge=0)
     theta0: float = _p(1.0, "rad", "|theta_0| of eq (21)-(22): sets the decay rate alpha2*|theta0|/I of j_hat_dot", gt=0)

@@ -92,3 +92,39 @@ def test_probe_backlash_csv_against_dead_zone_computed_independently(tmp_path):
     inside, outside = np.abs(d) < 0.95 * j0, np.abs(d) > 1.05 * j0
     assert np.abs(meas[inside]).max() <= 0.01 * K * j0
     assert np.all(np.abs(meas[outside] - ref[outside]) <= 0.02 * np.abs(ref[outside]))
+
+
+def test_compare_writes_table_json_and_run_dirs(tmp_path):
+    r = cli("compare", "paper_simulation", "--out", str(tmp_path), "--variants", "pd,coulomb_ff",
+            "--set", "sim.duration=2.0")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "compare.json").read_text())
+    assert set(doc["variants"]) == {"pd", "coulomb_ff"}
+    for v in ("pd", "coulomb_ff"):
+        assert (tmp_path / v / "traces.npz").is_file()
+        assert doc["variants"][v]["rms_error"] == json.loads((tmp_path / v / "metrics.json").read_text())["rms_error"]
+    assert "rms/pd" in r.stdout and "coulomb_ff" in r.stdout
+
+
+@pytest.mark.parametrize("cmd", [["compare", "paper_simulation", "--variants", "pd,bogus"],
+                                 ["compare", "paper_simulation", "--set", "sim.timestep=0"],
+                                 ["analyze", "paper_simulation", "--set", "controller.kp=-1"],
+                                 ["analyze", "paper_simulation", "--dtheta-dot-range", "0,1"],
+                                 ["analyze", "paper_simulation", "--set", "controller.observer.nope=1"]])
+def test_compare_and_analyze_reject_bad_input_with_exit_2(cmd):
+    r = cli(*cmd)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_analyze_json_reports_eigenvalues_P_and_stability():
+    r = cli("analyze", "paper_simulation", "--json", "--dtheta-dot-range", "0.01,1")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert {"eigenvalues", "lyapunov_P", "stable"} <= set(doc)
+    P = np.array(doc["lyapunov_P"])
+    assert P.shape == (4, 4) and np.allclose(P, P.T) and np.all(np.linalg.eigvalsh(P) > 0)
+    # the PD pair of I s^2 + Kd s + Kp with the paper's gains: s = (-5 +- sqrt(25 - 4*10.77*10)) / (2*10.77)
+    pd_pair = np.roots([10.77, 5.0, 10.0])
+    eig = np.array([complex(re, im) for re, im in doc["eigenvalues"]])
+    assert all(np.min(np.abs(eig - p)) < 1e-9 for p in pd_pair)
