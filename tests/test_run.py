@@ -74,7 +74,7 @@ def test_controller_sees_measurements_only():
             self.torque_transmitted = float("nan")
             self.stribeck_torque = float("nan")
 
-    sc = load_scenario("paper_experiment", ["sim.duration=0.5", "metrics.settle=0"])
+    sc = load_scenario("paper_experiment", ["sim.duration=0.5", "metrics.settle=0", "controller.kind=paper_smooth"])
     clean = run_scenario(sc).traces
     poisoned = run_scenario(sc, plant_factory=PoisonedPlant).traces
     assert np.all(np.isfinite(poisoned["u_command"]))
@@ -104,3 +104,15 @@ def test_pd_moves_sticks_at_reversals_and_keeps_headroom_on_paper_simulation():
     assert 0.05 < stuck.mean() < 0.6                      # flat spots at the reversals (Fig. 7-left)
     assert res.metrics["u_max"] < 0.5 * sc.plant.torque_limit_output  # torque headroom
     assert TRACE_COLUMNS[0] == "time"
+
+
+def test_controller_side_modules_import_without_mujoco():
+    """observers, controllers, laws and sensors cannot reach the physics: they import with mujoco blocked."""
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['mujoco'] = None\n"
+            "import actuator_bench.laws, actuator_bench.sensors, actuator_bench.observers, actuator_bench.controllers\n"
+            "assert 'actuator_bench.plant' not in sys.modules and 'actuator_bench.model' not in sys.modules\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
