@@ -73,14 +73,38 @@ def _parser() -> argparse.ArgumentParser:
         sp.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario key (dotted, YAML-parsed value); repeatable")
 
+    def live_args(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--rerun", nargs="+", default=["off"], metavar="MODE",
+                        help="off | save | spawn | serve | connect [URL]; combine with commas, e.g. save,spawn "
+                             "(save writes DIR/recording.rrd)")
+        sp.add_argument("--figures", action="store_true", help="also write the paper's figures into DIR/figures/")
+
     r = sub.add_parser("run", help="simulate a scenario; write scenario.yaml, traces.npz, metrics.json")
     scenario_args(r)
     r.add_argument("--out", type=Path, default=None, help="output directory (default runs/<scenario name>)")
+    live_args(r)
 
     c = sub.add_parser("compare", help="run a scenario once per controller variant; print a table, write compare.json")
     scenario_args(c)
     c.add_argument("--out", type=Path, default=None, help="output directory (default runs/compare_<scenario name>)")
     c.add_argument("--variants", default=None, metavar="A,B,...", help="controller variants (default: all registered)")
+    live_args(c)
+
+    fg = sub.add_parser("figures", help="write the paper's figures 7-11 and 14 as PNG for a run or compare directory")
+    fg.add_argument("dir", type=Path, help="a run directory (traces.npz) or a compare directory (compare.json)")
+
+    sw = sub.add_parser("sweep", help="grid / Monte Carlo variants of a scenario on mujoco.batch; sweep.csv + sweep.png")
+    scenario_args(sw)
+    sw.add_argument("--grid", action="append", default=[], metavar="KEY=v1,v2,...", help="swept key and its values; repeatable")
+    sw.add_argument("--random", action="append", default=[], metavar="KEY=normal(mu,sd)|uniform(a,b)",
+                    help="randomly drawn key; repeatable (with --n)")
+    sw.add_argument("--n", type=int, default=0, help="number of random draws")
+    sw.add_argument("--seed", type=int, default=0, help="seed of the random draws")
+    sw.add_argument("--out", type=Path, default=None, help="output directory (default runs/sweep_<scenario name>)")
+    sw.add_argument("--executor", choices=("local", "dask"), default="local")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (with --executor dask)")
+    sw.add_argument("--chunk", type=int, default=64, help="variants per Dask task (one mujoco.batch each)")
+    sw.add_argument("--threads", type=int, default=None, help="mujoco.batch threads (default: one per CPU)")
 
     a = sub.add_parser("analyze", help="eigenvalues and Lyapunov matrix of the corrected eq (47) closed loop")
     scenario_args(a)
@@ -99,17 +123,72 @@ def _load(args: argparse.Namespace) -> Scenario:
     return load_scenario(args.scenario, args.overrides)
 
 
+def _rerun_setup(args: argparse.Namespace) -> tuple[frozenset[str], str | None]:
+    """Parse and check ``--rerun MODE [URL]`` before anything runs (bad modes: exit 2)."""
+    from .sinks import parse_rerun_modes
+    from .sinks.rerun_sink import RerunModeError, check_rerun_modes
+
+    tokens = list(args.rerun)
+    try:
+        modes = parse_rerun_modes(tokens[0])
+    except ValueError as exc:
+        raise ScenarioError("--rerun", tokens[0], "off or a combination of save, spawn, serve, connect") from exc
+    url = None
+    if len(tokens) > 2 or (len(tokens) == 2 and "connect" not in modes):
+        raise ScenarioError("--rerun", " ".join(tokens), "MODE, or connect URL")
+    if len(tokens) == 2:
+        url = tokens[1]
+    if modes:
+        try:
+            check_rerun_modes(modes, url)
+        except RerunModeError as exc:
+            # the run goes on (and is written) without the live modes that cannot work here;
+            # the command then exits with status 2 and this one line
+            live = {"spawn", "connect", "serve"}
+            args._rerun_error = str(exc)
+            modes = frozenset(m for m in modes if m not in live)
+            sys.stderr.write(f"actuator-bench: error: {exc} (running without live viewer)\n")
+    return modes, url
+
+
+def _status(args: argparse.Namespace, status: int) -> int:
+    """Exit 2 after a run whose requested rerun mode could not work (its outputs are written)."""
+    return EXIT_BAD_INPUT if status == EXIT_OK and getattr(args, "_rerun_error", None) else status
+
+
+def _sinks(modes: frozenset[str], url: str | None, out: Path, name: str, recording_id: str | None = None) -> list:
+    if not modes:
+        return []
+    from .sinks.rerun_sink import RerunSink
+
+    return [RerunSink(modes, out, connect_url=url, recording_name=name, recording_id=recording_id)]
+
+
+def _after_live(modes: frozenset[str]) -> None:
+    if "serve" in modes:
+        from .sinks.rerun_sink import hold_servers
+
+        if sys.stdin is not None and sys.stdin.isatty():
+            hold_servers()
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .runner import run_scenario, write_run
 
     sc = _load(args)
+    modes, url = _rerun_setup(args)
     out = args.out or Path("runs") / sc.name
     bar = Progress(f"run {sc.name}")
+    sinks = _sinks(modes, url, out, sc.name)
     try:
-        res = run_scenario(sc, progress=bar)
+        res = run_scenario(sc, progress=bar, observers=sinks)
     finally:
         bar.close()
     write_run(res, out)
+    if args.figures:
+        from .sinks import write_figures
+
+        write_figures(out)
     m = res.metrics
     if res.diverged is not None:
         sys.stderr.write(f"actuator-bench: {res.diverged}; kept {m['control_steps']} samples in {out}\n")
@@ -117,6 +196,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"{sc.name}: rms_error {m['rms_error']:.6g} rad, max_error {m['max_error']:.6g} rad, "
           f"u_rms {m['u_rms']:.6g} N*m, {m['steps']} steps in {m['wall_time_s']:.3f} s "
           f"({m['realtime_factor']:.1f}x real time) -> {out}")
+    _after_live(modes)
     return EXIT_OK
 
 
@@ -126,23 +206,55 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     sc = _load(args)
     variants = parse_variants(args.variants)
+    modes, url = _rerun_setup(args)
     out = args.out or Path("runs") / f"compare_{sc.name}"
+    compare_id = f"compare-{sc.name}-{int(time.time())}"
 
     def run_one(scv: Scenario, name: str):
         bar = Progress(f"{sc.name}/{name}")
         try:
-            return run_scenario(scv, progress=bar)
+            # one recording per variant (same application), so the viewer can overlay them
+            return run_scenario(scv, progress=bar, observers=_sinks(modes, url, out / name, name, f"{compare_id}-{name}"))
         finally:
             bar.close()
 
     results = compare(sc, variants, run_one)
     path = write_compare(results, out, sc.name)
+    if args.figures:
+        from .sinks import write_figures
+
+        write_figures(out)
     print(format_table(results))
     print(f"-> {path}")
+    _after_live(modes)
     bad = [n for n, r in results.items() if r.diverged is not None]
     for n in bad:
         sys.stderr.write(f"actuator-bench: variant {n}: {results[n].diverged}\n")
     return EXIT_DIVERGED if bad else EXIT_OK
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import parse_sweep, run_sweep, write_csv, write_plot
+
+    if args.chunk < 1:
+        raise ScenarioError("--chunk", args.chunk, "an integer >= 1")
+    if args.threads is not None and args.threads < 1:
+        raise ScenarioError("--threads", args.threads, "an integer >= 1")
+    spec = parse_sweep(args.grid, args.random, args.n, args.seed)
+    base = _load(args)  # validates the base scenario and --set
+    out = args.out or Path("runs") / f"sweep_{base.name}"
+    bar = Progress(f"sweep {base.name} ({len(spec.variants)} variants)", delay=0.5)
+    try:
+        results = run_sweep(args.scenario, args.overrides, spec, executor=args.executor, scheduler=args.scheduler,
+                            chunk=args.chunk, nthread=args.threads, progress=bar)
+    finally:
+        bar.close()
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "sweep.csv", spec, results)
+    write_plot(out / "sweep.png", spec, results)
+    n_bad = sum(1 for r in results if r.get("status") != "ok")
+    print(f"{len(results)} variants ({n_bad} not ok) -> {out / 'sweep.csv'}, {out / 'sweep.png'}")
+    return EXIT_OK
 
 
 def _visited_dtheta_dot(sc: Scenario) -> tuple[float, float]:
@@ -189,6 +301,15 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from .sinks import write_figures
+
+    paths = write_figures(args.dir)
+    for p in paths:
+        print(p)
+    return EXIT_OK
+
+
 def _cmd_probe(args: argparse.Namespace) -> int:
     from .probes import probe_backlash, probe_friction
 
@@ -218,14 +339,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "run":
-            return _cmd_run(args)
+            return _status(args, _cmd_run(args))
         if args.command == "probe":
             return _cmd_probe(args)
         if args.command == "compare":
-            return _cmd_compare(args)
+            return _status(args, _cmd_compare(args))
         if args.command == "analyze":
             return _cmd_analyze(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
+        if args.command == "figures":
+            return _cmd_figures(args)
     except ScenarioError as exc:
+        sys.stderr.write(f"actuator-bench: error: {exc}\n")
+        return EXIT_BAD_INPUT
+    except FileNotFoundError as exc:
         sys.stderr.write(f"actuator-bench: error: {exc}\n")
         return EXIT_BAD_INPUT
     except SimulationDiverged as exc:  # pragma: no cover - run handles it; probes should not diverge

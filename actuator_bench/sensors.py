@@ -60,15 +60,50 @@ def quantise(theta: float, counts_per_rev: int) -> float:
 
 
 class _Channel:
-    __slots__ = ("cpr", "noise", "prev", "vel", "alpha", "first")
+    """One encoder and its velocity estimator; fields are floats (one run) or (nsim,) arrays (batch)."""
+
+    __slots__ = ("cpr", "q", "noise", "prev", "vel", "alpha", "first", "batch")
 
     def __init__(self, enc: Encoder, noise: np.ndarray, alpha: float) -> None:
         self.cpr = enc.counts_per_rev
-        self.noise = noise.tolist() if enc.noise_std > 0 else None
+        self.q = 2.0 * math.pi / enc.counts_per_rev if enc.counts_per_rev > 0 else 1.0
+        self.noise = noise.tolist()
         self.prev = 0.0
         self.vel = 0.0
         self.alpha = alpha
         self.first = True
+        self.batch = False
+
+    @classmethod
+    def stacked(cls, chans: list["_Channel"]) -> "_Channel":
+        """The channels of several runs as one vectorised channel (noise row k = every run's sample k)."""
+        ch = cls.__new__(cls)
+        ch.cpr = np.array([c.cpr for c in chans])
+        ch.q = np.array([c.q for c in chans])
+        ch.noise = np.array([c.noise for c in chans]).T.copy()
+        ch.prev = 0.0
+        ch.vel = 0.0
+        ch.alpha = np.array([c.alpha for c in chans])
+        ch.first = True
+        ch.batch = True
+        return ch
+
+    def read(self, k: int, theta_true, T: float):
+        """(reading [rad], velocity estimate [rad/s]) at sample ``k`` from the true angle."""
+        theta = theta_true + self.noise[k]
+        q = self.q
+        if self.batch:
+            y = np.where(self.cpr > 0, q * np.floor(theta / q + 0.5), theta)
+        else:
+            y = q * math.floor(theta / q + 0.5) if self.cpr > 0 else theta   # = quantise(theta, cpr)
+        if self.first:
+            self.first = False
+            raw = 0.0 * y
+        else:
+            raw = (y - self.prev) / T
+        self.vel = self.vel + self.alpha * (raw - self.vel)
+        self.prev = y
+        return y, self.vel
 
 
 class SensorBank:
@@ -85,24 +120,12 @@ class SensorBank:
         self.motor = _Channel(cfg.motor_encoder, rng_motor.standard_normal(n_samples) * cfg.motor_encoder.noise_std, alpha)
         self.meas = Measurement()
 
-    def _read(self, ch: _Channel, k: int, theta: float) -> tuple[float, float]:
-        if ch.noise is not None:
-            theta = theta + ch.noise[k]
-        y = quantise(theta, ch.cpr)
-        if ch.first:
-            ch.first = False
-            raw = 0.0
-        else:
-            raw = (y - ch.prev) / self.T
-        ch.vel += ch.alpha * (raw - ch.vel)
-        ch.prev = y
-        return y, ch.vel
-
     def sample(self, k: int, time: float, theta_load_true: float, theta_motor_true: float) -> Measurement:
         """Measure at control step ``k`` (time [s]) from the true load and motor angles [rad]."""
         m = self.meas
         m.step = k
         m.time = time
-        m.theta_load, m.omega_load = self._read(self.load, k, theta_load_true)
-        m.theta_motor, m.omega_motor = self._read(self.motor, k, theta_motor_true)
+        T = self.T
+        m.theta_load, m.omega_load = self.load.read(k, theta_load_true, T)
+        m.theta_motor, m.omega_motor = self.motor.read(k, theta_motor_true, T)
         return m

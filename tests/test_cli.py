@@ -128,3 +128,41 @@ def test_analyze_json_reports_eigenvalues_P_and_stability():
     pd_pair = np.roots([10.77, 5.0, 10.0])
     eig = np.array([complex(re, im) for re, im in doc["eigenvalues"]])
     assert all(np.min(np.abs(eig - p)) < 1e-9 for p in pd_pair)
+
+
+def test_spawn_without_display_explains_in_one_line_and_keeps_the_run(tmp_path):
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, "-m", "actuator_bench", "run", "paper_simulation", "--out", str(tmp_path),
+                        "--set", "sim.duration=0.5", "--rerun", "save,spawn"],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "display" in lines[0] and "--rerun save" in lines[0]
+    assert (tmp_path / "traces.npz").is_file() and (tmp_path / "recording.rrd").is_file()
+
+
+def test_connect_without_viewer_fails_within_seconds(tmp_path):
+    import socket
+    import time
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # nothing listens on this port now
+    t0 = time.perf_counter()
+    r = cli("run", "paper_simulation", "--out", str(tmp_path), "--set", "sim.duration=0.2",
+            "--rerun", "connect", f"rerun+http://127.0.0.1:{port}/proxy")
+    assert r.returncode == 2 and "no rerun viewer" in r.stderr
+    assert time.perf_counter() - t0 < 30  # includes interpreter start-up and the 0.2 s run
+
+
+def test_figures_command_and_flag_write_the_paper_figures(tmp_path):
+    r = cli("run", "paper_simulation", "--out", str(tmp_path), "--set", "sim.duration=1", "--figures")
+    assert r.returncode == 0, r.stderr
+    names = sorted(p.name for p in (tmp_path / "figures").glob("*.png"))
+    assert names == ["fig07_tracking.png", "fig08_reducer_io.png", "fig09_velocity.png",
+                     "fig10_transmitted_torque.png", "fig11_deadzone_friction.png", "fig14_friction_velocity.png"]
+    r = cli("figures", str(tmp_path / "nope"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1

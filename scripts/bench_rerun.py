@@ -1,0 +1,102 @@
+#!/usr/bin/env python
+"""Wall-time cost of the rerun sink: ``run --rerun save`` against ``run --rerun off``, in one process.
+
+Each repeat simulates the scenario (default: the built-in ``paper_simulation``) once without a sink
+and once with a :class:`~actuator_bench.sinks.rerun_sink.RerunSink` in ``save`` mode, interleaved
+so that a load change on the machine hits both alike, and writes the run directory each time (as
+``actuator-bench run`` does). A warm-up pair runs first (imports, first rerun stream). The ratio is
+min(save) / min(off); the target is <= 1.10.
+
+Usage::
+
+    python scripts/bench_rerun.py                 # 3 repeats, human-readable
+    python scripts/bench_rerun.py --repeat 5 --json
+    python scripts/bench_rerun.py --set sim.duration=5 --set controller.kind=paper
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from actuator_bench.runner import run_scenario, write_run
+from actuator_bench.scenario import load_scenario
+from actuator_bench.sinks.rerun_sink import RerunSink
+
+
+def _one(sc, out: Path, save: bool, sink_kwargs: dict | None = None) -> tuple[float, float]:
+    t0 = time.perf_counter()
+    sink = RerunSink({"save"}, out, recording_name=sc.name, **(sink_kwargs or {})) if save else None
+    res = run_scenario(sc, observers=[sink] if sink else [])
+    write_run(res, out)
+    wall = time.perf_counter() - t0
+    return wall, (sink.send_seconds if sink else 0.0)
+
+
+def bench(scenario: str = "paper_simulation", overrides: list[str] | None = None, repeat: int = 3,
+          sink_kwargs: dict | None = None) -> dict:
+    """Time ``repeat`` interleaved off/save runs; ``sink_kwargs`` go to :class:`RerunSink`."""
+    sc = load_scenario(scenario, overrides or [])
+    off: list[float] = []
+    save: list[float] = []
+    in_sink: list[float] = []
+    with tempfile.TemporaryDirectory(prefix="bench_rerun_") as tmp:
+        root = Path(tmp)
+        _one(sc, root / "warm_off", False)
+        _one(sc, root / "warm_save", True, sink_kwargs)
+        for i in range(repeat):
+            off.append(_one(sc, root / f"off{i}", False)[0])
+            w, s = _one(sc, root / f"save{i}", True, sink_kwargs)
+            save.append(w)
+            in_sink.append(s)
+        rrd_bytes = (root / f"save{repeat - 1}" / "recording.rrd").stat().st_size
+    return {
+        "scenario": sc.name,
+        "overrides": overrides or [],
+        "control_steps": sc.sim.n_control,
+        "repeat": repeat,
+        "sink_kwargs": sink_kwargs or {},
+        "off_s": off,
+        "save_s": save,
+        "sink_s": in_sink,
+        "off_min_s": min(off),
+        "save_min_s": min(save),
+        "ratio": min(save) / min(off),
+        "target": 1.10,
+        "rrd_bytes": rrd_bytes,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="paper_simulation", help="built-in name or YAML path")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--repeat", type=int, default=3, help="repeats of each (min is taken)")
+    ap.add_argument("--min-interval", type=float, default=None,
+                    help="RerunSink.min_interval_s: wall seconds between sends (default: the sink's)")
+    ap.add_argument("--no-3d", action="store_true", help="without the 3D poses (pose_rate_hz=0)")
+    ap.add_argument("--json", action="store_true", help="print the result as JSON")
+    args = ap.parse_args(argv)
+    kw: dict = {}
+    if args.min_interval is not None:
+        kw["min_interval_s"] = args.min_interval
+    if args.no_3d:
+        kw["pose_rate_hz"] = 0.0
+    r = bench(args.scenario, args.overrides, max(1, args.repeat), kw)
+    if args.json:
+        print(json.dumps(r, indent=2))
+    else:
+        print(f"{r['scenario']}: {r['control_steps']} control steps, min of {r['repeat']}")
+        print(f"  --rerun off : {r['off_min_s']:.3f} s")
+        print(f"  --rerun save: {r['save_min_s']:.3f} s  (inside the sink: {min(r['sink_s']):.3f} s, "
+              f"recording {r['rrd_bytes'] / 1e6:.1f} MB)")
+        print(f"  ratio save/off = {r['ratio']:.3f}  (target <= {r['target']:.2f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

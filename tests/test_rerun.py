@@ -1,0 +1,190 @@
+"""The rerun sink: recording.rrd read back equals traces.npz; blueprint; fail-fast modes."""
+
+from __future__ import annotations
+
+import socket
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from actuator_bench.runner import run_scenario, write_run
+from actuator_bench.scenario import load_scenario
+from actuator_bench.sinks import parse_rerun_modes
+from actuator_bench.sinks.rerun_sink import (RerunConnectError, RerunDisplayError, RerunModeError, RerunSink,
+                                             check_rerun_modes, entity_path, hold_servers, normalize_url)
+
+rr = pytest.importorskip("rerun")
+from rerun.chunk import RrdReader  # noqa: E402
+
+SHORT = ["sim.duration=2", "controller.kind=paper_smooth"]
+
+
+def _read_scalars(path):
+    """entity -> (sim_time ns, values), rows sorted by time, from every chunk of the first recording."""
+    out: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for ch in RrdReader(path).stream().to_chunks():
+        rb = ch.to_record_batch()
+        if "Scalars:scalars" not in rb.schema.names or "sim_time" not in rb.schema.names:
+            continue
+        t = rb.column("sim_time").cast("int64").to_numpy()
+        v = rb.column("Scalars:scalars").flatten().to_numpy(zero_copy_only=False)
+        assert v.size == t.size, ch.entity_path  # one scalar per row
+        out.setdefault(ch.entity_path, []).append((t, v))
+    res = {}
+    for ent, parts in out.items():
+        t = np.concatenate([p[0] for p in parts])
+        v = np.concatenate([p[1] for p in parts])
+        order = np.argsort(t, kind="stable")
+        res[ent] = (t[order], v[order])
+    return res
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    d = tmp_path_factory.mktemp("rerun_run")
+    sc = load_scenario("paper_simulation", SHORT)
+    sink = RerunSink({"save"}, d, recording_name="paper_smooth", recording_id="test-rec")
+    res = run_scenario(sc, observers=[sink], chunk_steps=300)
+    write_run(res, d)
+    return d, sc, sink, res
+
+
+def test_every_trace_one_row_per_period_equal_to_npz(saved):
+    d, sc, sink, res = saved
+    rrd = d / "recording.rrd"
+    assert rrd.is_file() and sink.rrd_path == rrd
+    with np.load(d / "traces.npz") as z:
+        traces = {k: z[k] for k in z.files}
+    got = _read_scalars(rrd)
+    n = sc.sim.n_control
+    t_ns = np.rint(traces["time"] * 1e9).astype(np.int64)
+    names = [c for c in traces if c != "time"]
+    assert {"theta_ref", "theta_load", "friction_true", "friction_hat", "j_hat"} <= set(names)
+    for c in names:
+        ent = entity_path(c)
+        assert ent in got, f"{c} missing from the recording ({ent})"
+        t, v = got[ent]
+        assert t.size == n, f"{c}: {t.size} rows, expected {n}"
+        np.testing.assert_array_equal(t, t_ns, err_msg=c)
+        np.testing.assert_array_equal(v, traces[c], err_msg=c)
+    assert sink.rows_sent == n
+
+
+def test_entity_paths_read_like_traces():
+    assert entity_path("theta_ref") == "/tracking/theta_ref"
+    assert entity_path("theta_load") == "/tracking/theta_load"
+    assert entity_path("friction_true") == "/friction/friction_true"
+    assert entity_path("u_pd", "/pd") == "/pd/control/u_pd"
+    assert entity_path("something_new") == "/signals/something_new"
+
+
+def test_blueprint_estimation_errors_and_3d(saved):
+    d, sc, _, res = saved
+    reader = RrdReader(d / "recording.rrd")
+    recs = reader.recordings()
+    assert [r.recording_id for r in recs] == ["test-rec"]
+    bps = reader.blueprints()
+    assert bps and bps[0].application_id == recs[0].application_id == "actuator_bench"
+    got = _read_scalars(d / "recording.rrd")
+    t, v = got["/estimation_error/friction"]
+    np.testing.assert_allclose(v, res.traces["friction_hat"] - res.traces["friction_true"])
+    # the reducer body is posed at ~30 Hz of simulated time
+    poses = [ch for ch in reader.stream().to_chunks() if ch.entity_path == "/actuator/reducer" and not ch.is_static]
+    rows = sum(ch.num_rows for ch in poses)
+    assert 50 <= rows <= 70  # 2 s at 1/33 ms
+    ents = {ch.entity_path for ch in reader.stream().to_chunks()}
+    assert {"/actuator/motors", "/actuator/reducer/gear", "/actuator/reducer/load/load_arm", "/scenario", "/metrics"} <= ents
+
+
+def test_compare_variants_are_separate_recordings_of_one_application(tmp_path):
+    ids = {}
+    for v in ("pd", "paper"):
+        sc = load_scenario("paper_simulation", ["sim.duration=0.3", f"controller.kind={v}"])
+        sink = RerunSink({"save"}, tmp_path / v, recording_id=f"cmp-{v}", recording_name=v, pose_rate_hz=0)
+        run_scenario(sc, observers=[sink])
+        (r,) = RrdReader(tmp_path / v / "recording.rrd").recordings()
+        ids[v] = (r.application_id, r.recording_id)
+    assert ids["pd"][0] == ids["paper"][0]
+    assert ids["pd"][1] != ids["paper"][1]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="display detection is by DISPLAY/WAYLAND_DISPLAY on Linux")
+def test_spawn_without_display_fails_fast_before_the_run(monkeypatch, tmp_path):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RerunDisplayError) as exc:
+        check_rerun_modes({"spawn", "save"})
+    msg = str(exc.value)
+    assert "\n" not in msg and "display" in msg and "--rerun save" in msg
+    assert isinstance(exc.value, RuntimeError)
+    # as an observer too: start() raises before the first step
+    sc = load_scenario("paper_simulation", ["sim.duration=5"])
+    t0 = time.perf_counter()
+    with pytest.raises(RerunDisplayError):
+        run_scenario(sc, observers=[RerunSink({"spawn"}, tmp_path)])
+    assert time.perf_counter() - t0 < 2.0
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_connect_to_closed_port_fails_within_seconds():
+    url = f"rerun+http://127.0.0.1:{_closed_port()}/proxy"
+    t0 = time.perf_counter()
+    with pytest.raises(RerunConnectError) as exc:
+        check_rerun_modes({"connect"}, url)
+    assert time.perf_counter() - t0 < 3.0
+    msg = str(exc.value)
+    assert "\n" not in msg and url in msg and "--rerun save" in msg
+
+
+def test_connect_to_a_silent_listener_fails_within_the_timeout():
+    # something accepts TCP but never answers as a gRPC server: no hang, an error after `timeout`
+    with socket.socket() as srv:
+        srv.bind(("127.0.0.1", 0))
+        srv.listen(1)
+        url = f"rerun+http://127.0.0.1:{srv.getsockname()[1]}/proxy"
+        t0 = time.perf_counter()
+        with pytest.raises(RerunConnectError) as exc:
+            check_rerun_modes({"connect"}, url, timeout=1.0)
+        assert time.perf_counter() - t0 < 3.0
+    assert "does not answer as a rerun gRPC server" in str(exc.value)
+
+
+def test_serve_then_connect_a_second_sink(tmp_path, capsys):
+    port = _closed_port()
+    lines: list[str] = []
+    sc = load_scenario("paper_simulation", ["sim.duration=0.3"])
+    a = RerunSink({"serve", "save"}, tmp_path / "a", serve_port=port, print_fn=lines.append, pose_rate_hz=0)
+    run_scenario(sc, observers=[a])
+    assert a.served_url == f"rerun+http://127.0.0.1:{port}/proxy"
+    assert any(a.served_url in ln for ln in lines)
+    assert (tmp_path / "a" / "recording.rrd").is_file()
+    with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+        pass  # still serving after the run
+    b = RerunSink({"connect"}, connect_url=a.served_url, pose_rate_hz=0)
+    run_scenario(sc, observers=[b])
+    assert b.rows_sent == sc.sim.n_control
+    hold_servers(stream=sys.stderr, poll=0.01, max_seconds=0.02)
+    assert a.served_url in capsys.readouterr().err
+
+
+def test_modes_parsing_and_validation():
+    assert parse_rerun_modes("off") == frozenset()
+    assert parse_rerun_modes(None) == frozenset()
+    assert parse_rerun_modes("save,spawn") == {"save", "spawn"}
+    with pytest.raises(ValueError):
+        parse_rerun_modes("save,bogus")
+    with pytest.raises(RerunModeError):
+        check_rerun_modes({"bogus"})
+    with pytest.raises(RerunModeError):
+        RerunSink({"save"})  # no out_dir
+    assert normalize_url("127.0.0.1:9877") == "rerun+http://127.0.0.1:9877/proxy"
+    assert normalize_url(None) == "rerun+http://127.0.0.1:9876/proxy"
+    with pytest.raises(RerunConnectError):
+        normalize_url("http://example.com")
