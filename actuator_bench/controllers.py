@@ -13,15 +13,31 @@ Example
 >>> m = Measurement(); m.theta_ref = 0.1
 >>> round(ctrl.update(m), 9)   # -Kp*e with e = theta - theta_d = -0.1, Kp = 10
 1.0
+
+Batches. Every controller is written once (see :mod:`actuator_bench.ops`) and runs on floats (one
+simulation) or on numpy float64 arrays of shape (nsim,) (a batch), bit-identically element-wise.
+:func:`stack` (or :func:`make_batch_controller`) turns N scalar controllers of one class into one
+whose parameters and states are (nsim,) arrays; its ``update`` takes a :class:`Measurement` whose
+fields are (nsim,) arrays and returns the (nsim,) command:
+
+>>> import numpy as np
+>>> scs = [load_scenario("paper_simulation", [f"controller.kp={kp}"]) for kp in (10.0, 20.0)]
+>>> batch = make_batch_controller(scs)
+>>> mb = Measurement(); mb.theta_ref = np.array([0.1, 0.1])
+>>> for f in ("time", "theta_load", "theta_motor", "omega_load", "omega_motor", "omega_ref", "alpha_ref", "u_last"):
+...     setattr(mb, f, np.zeros(2))
+>>> batch.update(mb).tolist()
+[1.0, 2.0]
 """
 
 from __future__ import annotations
 
-import math
-from typing import Callable, Protocol
+from typing import Any, Callable, Protocol, Sequence
 
 from .laws import tustin_friction
 from .observers import DeadZoneObserver, FrictionObserver, TransmittedTorqueObserver
+from .ops import FLOAT, Batchable
+from .ops import stack as _stack
 from .scenario import Scenario
 from .sensors import Measurement
 
@@ -30,15 +46,40 @@ SIGNAL_NAMES: tuple[str, ...] = ("friction_hat", "mu_hat", "j_hat", "w_hat")
 
 
 class Controller(Protocol):
-    """What the runner needs of a controller."""
+    """What the runner needs of a controller.
 
-    def update(self, meas: Measurement) -> float:
+    ``SIGNAL_NAMES`` (class attribute) names the internal signals; :meth:`signal_values` returns
+    their current values in that order (cheap: a tuple, meant to be called every control step);
+    :meth:`signals` is the same as a dict.
+    """
+
+    SIGNAL_NAMES: tuple[str, ...]
+
+    def update(self, meas: Measurement) -> Any:
         """Output-shaft torque command [N*m] for the coming control period."""
         ...
 
-    def signals(self) -> dict[str, float]:
+    def signal_values(self) -> tuple[Any, ...]:
+        """Internal signals to record beside the truth, in ``SIGNAL_NAMES`` order (SI)."""
+        ...
+
+    def signals(self) -> dict[str, Any]:
         """Internal signals to record beside the truth (names -> values, SI)."""
         ...
+
+
+class _Base(Batchable):
+    """Common part of the built-in controllers: the signal interface."""
+
+    __slots__ = ()
+    SIGNAL_NAMES: tuple[str, ...] = SIGNAL_NAMES
+
+    def signal_values(self) -> tuple[Any, ...]:
+        raise NotImplementedError
+
+    def signals(self) -> dict[str, Any]:
+        f, m, j, w = self.signal_values()   # the order of SIGNAL_NAMES
+        return {"friction_hat": f, "mu_hat": m, "j_hat": j, "w_hat": w}
 
 
 Factory = Callable[[Scenario], Controller]
@@ -66,29 +107,59 @@ def make_controller(sc: Scenario) -> Controller:
     return factory(sc)
 
 
-class PD:
+def stack(ctrls: Sequence[Controller]) -> Controller:
+    """One controller of the same class running ``ctrls`` as a batch (see the module docstring).
+
+    Its float parameters and states are (nsim,) arrays taken from the ``nsim = len(ctrls)``
+    instances (observers included), and it computes with :data:`~actuator_bench.ops.ARRAY`:
+    ``update(meas)`` takes a :class:`Measurement` whose fields are (nsim,) float64 arrays and
+    returns the (nsim,) command; ``signal_values()``/``signals()`` give (nsim,) arrays. Element i
+    is bit-identical to ``ctrls[i]`` fed element i. All instances must be of one class with the
+    same structural options (for :class:`Eq42`: sign_source, viscous_source, dz_excitation,
+    keep_correction), else :class:`ValueError` names the difference. ``ctrls`` are not modified.
+    """
+    ctrls = list(ctrls)
+    if not ctrls:
+        raise ValueError("stack: no controllers given")
+    for c in ctrls:
+        if not isinstance(c, _Base):
+            raise ValueError(f"stack: {type(c).__name__} is not a built-in (batchable) controller")
+    return _stack(ctrls)  # type: ignore[no-any-return]
+
+
+def make_batch_controller(scenarios: Sequence[Scenario]) -> Controller:
+    """:func:`stack` of :func:`make_controller` of each scenario (one ``controller.kind`` class for all)."""
+    return stack([make_controller(sc) for sc in scenarios])
+
+
+class PD(_Base):
     """Eq (42) without F_hat and w_hat: U = -Kp*e - Kd*e_dot + I*theta_dd_d, e = theta - theta_d.
 
     ``e`` uses the measured load angle; ``e_dot`` the encoder-differentiated load velocity minus the
     reference velocity. ``I*theta_dd_d`` is on when ``controller.acceleration_feedforward``.
     """
 
+    __slots__ = ("kp", "kd", "inertia", "e", "u", "_zero")
+
     def __init__(self, kp: float, kd: float, inertia: float, feedforward: bool) -> None:
+        self.op = FLOAT
         self.kp = kp
         self.kd = kd
         self.inertia = inertia if feedforward else 0.0
         self.e = 0.0
         self.u = 0.0
+        self._zero = 0.0   # the signals it does not have (an array of zeros in a batch)
 
-    def update(self, meas: Measurement) -> float:
+    def update(self, meas: Measurement) -> Any:
         e = meas.theta_load - meas.theta_ref
         e_dot = meas.omega_load - meas.omega_ref
         self.e = e
         self.u = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref
         return self.u
 
-    def signals(self) -> dict[str, float]:
-        return {"friction_hat": 0.0, "mu_hat": 0.0, "j_hat": 0.0, "w_hat": 0.0}
+    def signal_values(self) -> tuple[Any, ...]:
+        z = self._zero
+        return (z, z, z, z)
 
 
 @register("pd")
@@ -99,11 +170,7 @@ def _pd(sc: Scenario) -> PD:
     return PD(c.kp_output(n), c.kd_output(n), c.inertia, c.acceleration_feedforward)
 
 
-def _sgn(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
-class Eq42:
+class Eq42(_Base):
     """Eq (42) with observers: U = -Kp*e - Kd*e_dot + F_hat - w_hat + I*theta_dd_d.
 
     The observers get measurements only (see :mod:`actuator_bench.observers`). Options (set by
@@ -118,7 +185,16 @@ class Eq42:
     ``dz_excitation``
         what drives eq (22): ``"error"`` (the position error e, as written) or ``"gap"``
         (|dtheta_meas| - j_hat).
+
+    These three and ``keep_correction`` are structural (one value per stacked batch); the gains,
+    the observer parameters and the switches ``use_friction_hat``/``use_w_hat`` (0.0/1.0
+    multipliers ``use_f``/``use_w``; ``apply_w_hat=False`` forces ``use_w`` = 0) may differ.
     """
+
+    __slots__ = ("kp", "kd", "inertia", "use_f", "use_w", "gear", "dt", "sign_source", "viscous_source",
+                 "dz_gap", "deadband", "w_hat_sign", "fo", "dz", "tt", "e", "u", "f_hat", "w_hat",
+                 "_sign_code", "_visc_ref")
+    _STRUCT = ("sign_source", "viscous_source", "dz_gap", "_sign_code", "_visc_ref")
 
     def __init__(self, sc: Scenario, *, sign_source: str = "measured", viscous_source: str = "measured",
                  dz_excitation: str = "error", w_hat_sign: float = 1.0, keep_correction: bool = False,
@@ -128,16 +204,25 @@ class Eq42:
         n = sc.plant.gear_ratio
         assert c.inertia is not None and o.coulomb is not None and o.stiction is not None  # filled by validation
         assert o.viscous is not None and o.inertia is not None and o.stiffness is not None and o.half_width is not None
+        if sign_source not in ("measured", "deadband", "reference"):
+            raise ValueError(f"Eq42: sign_source must be measured, deadband or reference, got {sign_source!r}")
+        if viscous_source not in ("measured", "reference"):
+            raise ValueError(f"Eq42: viscous_source must be measured or reference, got {viscous_source!r}")
+        if dz_excitation not in ("error", "gap"):
+            raise ValueError(f"Eq42: dz_excitation must be error or gap, got {dz_excitation!r}")
+        self.op = FLOAT
         self.kp = c.kp_output(n)
         self.kd = c.kd_output(n)
         self.inertia = c.inertia if c.acceleration_feedforward else 0.0
-        self.use_f = c.use_friction_hat
-        self.use_w = c.use_w_hat and apply_w_hat
+        self.use_f = 1.0 if c.use_friction_hat else 0.0
+        self.use_w = 1.0 if (c.use_w_hat and apply_w_hat) else 0.0
         self.gear = n
         self.dt = sc.sim.control_period
         self.sign_source = sign_source
         self.viscous_source = viscous_source
         self.dz_gap = dz_excitation == "gap"
+        self._sign_code = ("measured", "reference", "deadband").index(sign_source)
+        self._visc_ref = viscous_source == "reference"
         self.deadband = o.velocity_deadband
         self.w_hat_sign = w_hat_sign
         self.fo = FrictionObserver(o.coulomb, o.stiction, o.viscous, o.sigma0, o.lambda_over_theta_s, o.b, o.rho,
@@ -149,42 +234,40 @@ class Eq42:
         self.f_hat = 0.0
         self.w_hat = 0.0
 
-    def update(self, meas: Measurement) -> float:
-        e = meas.theta_load - meas.theta_ref
-        e_dot = meas.omega_load - meas.omega_ref
+    def update(self, meas: Measurement) -> Any:
+        theta = meas.theta_load
+        w_meas = meas.omega_load
+        w_ref = meas.omega_ref
+        e = theta - meas.theta_ref
+        e_dot = w_meas - w_ref
         self.e = e
         dt = self.dt
-        # --- friction observer, eq (19)/(46)/(20)
-        w_meas = meas.omega_load
-        src = self.sign_source
-        if src == "measured":
-            s = _sgn(w_meas)
-        elif src == "reference":
-            s = _sgn(meas.omega_ref)
-        else:
-            s = _sgn(w_meas) if abs(w_meas) >= self.deadband else _sgn(meas.omega_ref)
-        w_visc = w_meas if self.viscous_source == "measured" else meas.omega_ref
-        f_hat = self.fo.update(s, w_visc, e, dt)
+        # --- friction observer, eq (19)/(46)/(20); the sign source is structural
+        code = self._sign_code
+        if code == 0:       # measured
+            s = self.op.sign(w_meas)
+        elif code == 1:     # reference
+            s = self.op.sign(w_ref)
+        else:               # deadband: sign of (measured if |measured| >= deadband else reference)
+            s = self.op.sign(self.op.where(abs(w_meas) >= self.deadband, w_meas, w_ref))
+        f_hat = self.fo.update(s, w_ref if self._visc_ref else w_meas, e, dt)
         # --- dead zone and transmitted torque, eq (22) and (25)/(34), measurements only
-        dth = meas.theta_load - meas.theta_motor / self.gear
-        dom = meas.omega_load - meas.omega_motor / self.gear
-        if self.dz_gap:
-            j_hat = self.dz.update_gap(abs(dth), dt)
+        gear = self.gear
+        dth = theta - meas.theta_motor / gear
+        if self.dz_gap:     # update_gap
+            j_hat = self.dz.update(abs(dth), dt, True)
         else:
             j_hat = self.dz.update(e, dt)
-        w_hat = self.w_hat_sign * self.tt.update(dth, dom, j_hat, dt)
+        w_hat = self.w_hat_sign * self.tt.update(dth, w_meas - meas.omega_motor / gear, j_hat, dt)
         self.f_hat = f_hat
         self.w_hat = w_hat
-        u = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref
-        if self.use_f:
-            u += f_hat
-        if self.use_w:
-            u -= w_hat
+        # use_f, use_w in {0.0, 1.0}: x + 1.0*f = x + f and x + 0.0*f = x exactly (f finite)
+        u = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref + self.use_f * f_hat - self.use_w * w_hat
         self.u = u
         return u
 
-    def signals(self) -> dict[str, float]:
-        return {"friction_hat": self.f_hat, "mu_hat": self.fo.mu_hat, "j_hat": self.dz.j, "w_hat": self.w_hat}
+    def signal_values(self) -> tuple[Any, ...]:
+        return (self.f_hat, self.fo.mu_hat, self.dz.j, self.w_hat)
 
 
 @register("paper")
@@ -223,12 +306,15 @@ def _paper_smooth_w(sc: Scenario) -> Eq42:
                 keep_correction=True, apply_w_hat=True)
 
 
-class CoulombFF:
+class CoulombFF(_Base):
     """PD of eq (42) + static friction feed-forward: U = PD + F_tustin(omega_ref) with eq (2) and the nominal alphas.
 
     The textbook baseline: the friction a perfectly tracking load would meet, computed from the
     reference velocity (no measurement in it, so it cannot chatter on velocity noise).
+    ``use_f`` = 1.0/0.0 from ``controller.use_friction_hat``.
     """
+
+    __slots__ = ("kp", "kd", "inertia", "a0", "a1", "a2", "beta", "use_f", "f_hat", "u", "_zero")
 
     def __init__(self, sc: Scenario) -> None:
         c = sc.controller
@@ -236,24 +322,26 @@ class CoulombFF:
         n = sc.plant.gear_ratio
         assert c.inertia is not None and o.coulomb is not None and o.stiction is not None
         assert o.viscous is not None and o.stribeck is not None
+        self.op = FLOAT
         self.kp = c.kp_output(n)
         self.kd = c.kd_output(n)
         self.inertia = c.inertia if c.acceleration_feedforward else 0.0
-        self.alphas = (o.coulomb, o.stiction, o.viscous, o.stribeck)
-        self.use_f = c.use_friction_hat
+        self.a0, self.a1, self.a2, self.beta = o.coulomb, o.stiction, o.viscous, o.stribeck
+        self.use_f = 1.0 if c.use_friction_hat else 0.0
         self.f_hat = 0.0
         self.u = 0.0
+        self._zero = 0.0
 
-    def update(self, meas: Measurement) -> float:
+    def update(self, meas: Measurement) -> Any:
         e = meas.theta_load - meas.theta_ref
         e_dot = meas.omega_load - meas.omega_ref
-        a0, a1, a2, beta = self.alphas
-        self.f_hat = tustin_friction(meas.omega_ref, a0, a1, a2, beta) if self.use_f else 0.0
+        self.f_hat = tustin_friction(meas.omega_ref, self.a0, self.a1, self.a2, self.beta) * self.use_f
         self.u = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref + self.f_hat
         return self.u
 
-    def signals(self) -> dict[str, float]:
-        return {"friction_hat": self.f_hat, "mu_hat": 0.0, "j_hat": 0.0, "w_hat": 0.0}
+    def signal_values(self) -> tuple[Any, ...]:
+        z = self._zero
+        return (self.f_hat, z, z, z)
 
 
 @register("coulomb_ff")
@@ -265,7 +353,7 @@ def _coulomb_ff(sc: Scenario) -> CoulombFF:
 PID_BANDWIDTH = 20.0
 
 
-class PID:
+class PID(_Base):
     """PID with conditional-integration anti-windup, same torque limit as the motors; no friction model.
 
     U = -Kp*e - Kd*e_dot - Ki*integral(e) + I*theta_dd_d, clipped to +-plant.torque_limit_output;
@@ -287,34 +375,40 @@ class PID:
     The controller's Kp/Kd keys are not used by this variant (they are the paper's PD gains).
     """
 
+    __slots__ = ("kp", "ki", "kd", "inertia", "limit", "dt", "integral", "u", "_zero")
+
     def __init__(self, kp: float, ki: float, kd: float, inertia: float, limit: float, dt: float) -> None:
+        self.op = FLOAT
         self.kp, self.ki, self.kd = kp, ki, kd
         self.inertia = inertia
         self.limit = limit
         self.dt = dt
         self.integral = 0.0
         self.u = 0.0
+        self._zero = 0.0
 
-    def update(self, meas: Measurement) -> float:
+    def update(self, meas: Measurement) -> Any:
         e = meas.theta_load - meas.theta_ref
         e_dot = meas.omega_load - meas.omega_ref
         u_free = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref
-        u = u_free - self.ki * (self.integral + e * self.dt)
+        step = e * self.dt
+        integral = self.integral
+        u = u_free - self.ki * (integral + step)
         lim = self.limit
-        if (u > lim and e < 0.0) or (u < -lim and e > 0.0):
-            pass  # anti-windup: integrating would push further into the limit
-        else:
-            self.integral += e * self.dt
-        u = u_free - self.ki * self.integral
-        if u > lim:
-            u = lim
-        elif u < -lim:
-            u = -lim
+        # anti-windup: no integration where it would push further into the limit, i.e. where
+        # (u > lim and e < 0) or (u < -lim and e > 0): |u| > lim with u, e of opposite signs (u*e
+        # rounds to 0 only below 2.5e-324: not for |u| > lim >= 0.5 N*m and any float e != 0);
+        # step - step*hold is step or 0.0 exactly (hold in {False, True}), integral + 0.0 = integral
+        hold = (abs(u) > lim) & (u * e < 0.0)
+        integral = integral + (step - step * hold)
+        self.integral = integral
+        u = self.op.clip(u_free - self.ki * integral, -lim, lim)
         self.u = u
         return u
 
-    def signals(self) -> dict[str, float]:
-        return {"friction_hat": 0.0, "mu_hat": 0.0, "j_hat": 0.0, "w_hat": 0.0}
+    def signal_values(self) -> tuple[Any, ...]:
+        z = self._zero
+        return (z, z, z, z)
 
 
 def pid_gains(inertia: float, omega_c: float) -> tuple[float, float, float]:

@@ -3,6 +3,11 @@
 Each function names the equation it implements. Angles [rad], velocities [rad/s], torques [N*m] on
 the reducer output shaft.
 
+One implementation per law, written against :mod:`actuator_bench.ops`: the first argument decides
+the namespace (a numpy array: :data:`~actuator_bench.ops.ARRAY`, anything else, numpy scalars
+included: :data:`~actuator_bench.ops.FLOAT`), and a batch of parameters may be passed as arrays
+of the same shape. An array gives element-wise the same bits as the float call on each element.
+
 Example
 -------
 >>> round(tustin_friction(0.0, 8.0, 1.5, 16.0, 10.0), 6), round(tustin_friction(1.0, 8.0, 1.5, 16.0, 10.0), 4)
@@ -16,14 +21,16 @@ from typing import TypeVar
 
 import numpy as np
 
+from .ops import ARRAY, FLOAT
+
 Num = TypeVar("Num", float, np.ndarray)
+
+_ndarray = np.ndarray
 
 
 def sign(x: Num) -> Num:
-    """sign(x) with sign(0) = 0 (floats or arrays)."""
-    if isinstance(x, np.ndarray):
-        return np.sign(x)
-    return (x > 0) - (x < 0)  # type: ignore[return-value]
+    """sign(x) with sign(0) = 0 (floats or arrays; 0.0 also for -0.0 and NaN)."""
+    return (ARRAY if isinstance(x, _ndarray) else FLOAT).sign(x)
 
 
 def tustin_friction(omega: Num, coulomb: float, stiction: float, viscous: float, stribeck: float) -> Num:
@@ -33,14 +40,12 @@ def tustin_friction(omega: Num, coulomb: float, stiction: float, viscous: float,
     ``stribeck`` = beta [s/rad]. At w = 0 this is 0: the holding torque at rest is whatever the
     constraint needs, up to the breakaway alpha0 + alpha1.
     """
-    if isinstance(omega, np.ndarray):
-        a = np.abs(omega)
-        return (coulomb + stiction * np.exp(-stribeck * a) + viscous * a) * np.sign(omega)
+    op = ARRAY if isinstance(omega, _ndarray) else FLOAT
     a = abs(omega)
-    return (coulomb + stiction * math.exp(-stribeck * a) + viscous * a) * sign(omega)
+    return (coulomb + stiction * op.exp(-stribeck * a) + viscous * a) * op.sign(omega)
 
 
-def stribeck_passive(omega: float, stiction: float, stribeck: float) -> float:
+def stribeck_passive(omega: Num, stiction: float, stribeck: float) -> Num:
     """The part of eq (2) the plant applies as an explicit generalized force [N*m].
 
     MuJoCo's frictionloss carries the breakaway alpha0 + alpha1 (a constraint that sticks) and joint
@@ -53,9 +58,9 @@ def stribeck_passive(omega: float, stiction: float, stribeck: float) -> float:
     >>> stribeck_passive(-1.0, 1.5, 10.0) < 0 < stribeck_passive(1.0, 1.5, 10.0)
     True
     """
-    a = omega if omega >= 0.0 else -omega
-    f = stiction * (1.0 - math.exp(-stribeck * a))
-    return f if omega > 0.0 else (-f if omega < 0.0 else 0.0)
+    op = ARRAY if isinstance(omega, _ndarray) else FLOAT
+    # f * sign(omega): f, -f or 0.0 (f = 0 at omega = 0) exactly as the sign selection it replaces
+    return stiction * (1.0 - op.exp(-stribeck * abs(omega))) * op.sign(omega)
 
 
 def dead_zone_torque(delta_theta: Num, stiffness: float, half_width: float) -> Num:
@@ -64,11 +69,9 @@ def dead_zone_torque(delta_theta: Num, stiffness: float, half_width: float) -> N
     ``delta_theta`` = theta_s - N*theta_e of eq (3) [rad], ``stiffness`` = K [N*m/rad],
     ``half_width`` = j0 [rad]. The torque that accelerates the load is -C.
     """
-    if isinstance(delta_theta, np.ndarray):
-        excess = np.abs(delta_theta) - half_width
-        return stiffness * np.where(excess > 0, excess, 0.0) * np.sign(delta_theta)
+    op = ARRAY if isinstance(delta_theta, _ndarray) else FLOAT
     excess = abs(delta_theta) - half_width
-    return stiffness * excess * sign(delta_theta) if excess > 0 else 0.0 * delta_theta
+    return stiffness * op.where(excess > 0.0, excess, 0.0) * op.sign(delta_theta)
 
 
 def transmitted_torque_split(delta_theta: Num, stiffness: float, half_width: float, gamma: float) -> tuple[Num, Num]:
@@ -77,11 +80,9 @@ def transmitted_torque_split(delta_theta: Num, stiffness: float, half_width: flo
     Returns ``(C0, w)`` [N*m]; ``gamma`` [1/rad] sets how sharp the sign approximation is
     ((1 - e^-x)/(1 + e^-x) = tanh(x/2), evaluated as such to avoid overflow).
     """
+    op = ARRAY if isinstance(delta_theta, _ndarray) else FLOAT
     c0 = stiffness * delta_theta
-    if isinstance(delta_theta, np.ndarray):
-        w = -stiffness * half_width * np.tanh(0.5 * gamma * delta_theta)
-    else:
-        w = -stiffness * half_width * math.tanh(0.5 * gamma * delta_theta)
+    w = -stiffness * half_width * op.tanh(0.5 * gamma * delta_theta)
     return c0, w
 
 
@@ -143,10 +144,8 @@ def mu_hat_closed_form(t: Num, sign_v: float, rate: float, a: float, breakaway: 
     >>> round(mu_hat_closed_form(0.0, -1.0, 10.0, 1.0, 9.5, 8.0), 12)
     -9.5
     """
-    if isinstance(t, np.ndarray):
-        decay = np.exp(-rate * t)
-    else:
-        decay = math.exp(-rate * t)
+    op = ARRAY if isinstance(t, _ndarray) else FLOAT
+    decay = op.exp(-rate * t)
     return (coulomb + (breakaway - coulomb) * decay) / (a * a * a) * sign_v
 
 
@@ -189,9 +188,8 @@ def dead_zone_closed_form(t: Num, j_init: float, j_dot_init: float, decay: float
     >>> round(dead_zone_closed_form(1e9, 0.01, 0.015, 1.5), 12)
     0.02
     """
-    if isinstance(t, np.ndarray):
-        return j_init + j_dot_init * (1.0 - np.exp(-decay * t)) / decay
-    return j_init + j_dot_init * (1.0 - math.exp(-decay * t)) / decay
+    op = ARRAY if isinstance(t, _ndarray) else FLOAT
+    return j_init + j_dot_init * (1.0 - op.exp(-decay * t)) / decay
 
 
 def w_hat_direct(delta_theta: Num, stiffness: float, j: float, gamma: float) -> Num:
@@ -200,9 +198,8 @@ def w_hat_direct(delta_theta: Num, stiffness: float, j: float, gamma: float) -> 
     >>> round(w_hat_direct(1.0, 1.0e4, 0.01, 20.0), 6)   # -> -K*j*sign = w of eq (24)
     -100.0
     """
-    if isinstance(delta_theta, np.ndarray):
-        return stiffness * j * (np.exp(-gamma * np.abs(delta_theta)) - 1.0) * np.sign(delta_theta)
-    return stiffness * j * (math.exp(-gamma * abs(delta_theta)) - 1.0) * sign(delta_theta)
+    op = ARRAY if isinstance(delta_theta, _ndarray) else FLOAT
+    return stiffness * j * (op.exp(-gamma * abs(delta_theta)) - 1.0) * op.sign(delta_theta)
 
 
 def w_hat_reverse(delta_theta: Num, stiffness: float, j: float, gamma: float) -> Num:
@@ -214,8 +211,9 @@ def w_hat_reverse(delta_theta: Num, stiffness: float, j: float, gamma: float) ->
     return -w_hat_direct(delta_theta, stiffness, j, gamma)
 
 
-def w_hat(delta_theta: float, delta_omega: float, stiffness: float, j: float, gamma: float, direct_if_tied: bool = True) -> float:
-    """Eq (25)/(34): ŵ switching on sign(dtheta)*sign(dtheta_dot) [N*m] (scalar).
+def w_hat(delta_theta: Num, delta_omega: Num, stiffness: float, j: float, gamma: float,
+          direct_if_tied: bool | float = True) -> Num:
+    """Eq (25)/(34): ŵ switching on sign(dtheta)*sign(dtheta_dot) [N*m].
 
     Direct (eq 25) when the signs agree, reverse (eq 34) when they differ; when either is 0 the
     choice is ``direct_if_tied`` (the stateful observer keeps its last mode instead).
@@ -223,10 +221,11 @@ def w_hat(delta_theta: float, delta_omega: float, stiffness: float, j: float, ga
     >>> w_hat(0.005, 1.0, 1.0e4, 0.01, 20.0) < 0 < w_hat(0.005, -1.0, 1.0e4, 0.01, 20.0)
     True
     """
-    s = sign(delta_theta) * sign(delta_omega)
-    if s > 0 or (s == 0 and direct_if_tied):
-        return w_hat_direct(delta_theta, stiffness, j, gamma)
-    return w_hat_reverse(delta_theta, stiffness, j, gamma)
+    op = ARRAY if isinstance(delta_theta, _ndarray) else FLOAT
+    s = op.sign(delta_theta) * op.sign(delta_omega)
+    tied = op.where(direct_if_tied, 1.0, -1.0)
+    # eq (34) is eq (25) negated: multiply by +-1 (exact)
+    return w_hat_direct(delta_theta, stiffness, j, gamma) * op.sign_or(s, tied)
 
 
 def w_error_direct(delta_theta: Num, stiffness: float, j: float, gamma: float) -> Num:
@@ -238,6 +237,5 @@ def w_error_direct(delta_theta: Num, stiffness: float, j: float, gamma: float) -
     >>> round(w_error_direct(0.1, 1.0e4, 0.01, 20.0), 6)   # -K*j*e^-2
     -13.533528
     """
-    if isinstance(delta_theta, np.ndarray):
-        return -stiffness * j * np.exp(-gamma * np.abs(delta_theta)) * np.sign(delta_theta)
-    return -stiffness * j * math.exp(-gamma * abs(delta_theta)) * sign(delta_theta)
+    op = ARRAY if isinstance(delta_theta, _ndarray) else FLOAT
+    return -stiffness * j * op.exp(-gamma * abs(delta_theta)) * op.sign(delta_theta)

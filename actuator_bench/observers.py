@@ -14,6 +14,11 @@ Each ``update`` is exact for inputs held constant over the period ``dt`` (zero-o
 linear ODEs are integrated in closed form), so the result does not depend on ``dt`` being small
 compared with the observer's own time constants.
 
+One implementation for one simulation and for a batch: the observers are built on floats, and
+:func:`actuator_bench.ops.stack` turns N of them into one whose parameters and states are (N,)
+arrays; ``update`` then takes (N,) arrays and gives element-wise the same bits as the N scalar
+observers (no Python ``if`` on a value in the update paths, see :mod:`actuator_bench.ops`).
+
 Example
 -------
 >>> fo = FrictionObserver(coulomb=8.0, stiction=1.5, viscous=16.0, sigma0=1e4, rate=10.0)
@@ -27,14 +32,18 @@ Example
 from __future__ import annotations
 
 import math
+from typing import Any
+
+import numpy as np
 
 from .laws import b_breakaway_at_rest, contact_half_width
+from .ops import FLOAT, Batchable
 
 __all__ = ["FrictionObserver", "DeadZoneObserver", "TransmittedTorqueObserver", "measured_delta_theta"]
 
 
-def measured_delta_theta(theta_load_meas: float, theta_motor_meas: float, omega_load_meas: float,
-                         omega_motor_meas: float, gear_ratio: float) -> tuple[float, float]:
+def measured_delta_theta(theta_load_meas: Any, theta_motor_meas: Any, omega_load_meas: Any,
+                         omega_motor_meas: Any, gear_ratio: Any) -> tuple[Any, Any]:
     """(dtheta, dtheta_dot) of eq (3) from the encoders: theta_s - N*theta_e with N = 1/gear_ratio [rad, rad/s].
 
     >>> measured_delta_theta(1.0, 49.5, 0.0, 0.0, 50.0)
@@ -43,7 +52,7 @@ def measured_delta_theta(theta_load_meas: float, theta_motor_meas: float, omega_
     return theta_load_meas - theta_motor_meas / gear_ratio, omega_load_meas - omega_motor_meas / gear_ratio
 
 
-class FrictionObserver:
+class FrictionObserver(Batchable):
     """mu_hat of eq (19) + correction of eq (46), F_hat of eq (20).
 
     Parameters (eq 2 naming, see docs/paper.md for the eq 15-19 naming):
@@ -65,15 +74,22 @@ class FrictionObserver:
     estimates a model error, which a velocity reversal does not remove). Between resets mu_hat follows eq (19) (+ correction):
     from breakaway it decays to the Coulomb level coulomb/a^3 with rate ``rate`` - the closed form
     of eq (18) when e = 0 (:func:`actuator_bench.laws.mu_hat_closed_form`).
+
+    ``keep_correction`` is structural (one value per stacked batch); everything else may differ
+    between the elements of a batch.
     """
 
     __slots__ = ("coulomb", "breakaway", "viscous", "a", "b", "rate", "rho", "gain", "rho_mu",
-                 "keep_correction", "mu_hat", "mu_corr", "s", "F_hat", "_dt", "_E", "_G")
+                 "keep_correction", "mu_hat", "mu_corr", "s", "F_hat", "_mu_break", "_mu_coul",
+                 "_dt", "_E", "_G", "_corr")
+    _STRUCT = ("keep_correction",)
+    _DERIVED = ("_corr",)
 
     def __init__(self, coulomb: float, stiction: float, viscous: float, sigma0: float, rate: float,
                  b: float | None = None, rho: float = 0.0, keep_correction: bool = False) -> None:
         if coulomb <= 0 or sigma0 <= 0 or rate <= 0:
             raise ValueError("FrictionObserver: coulomb, sigma0 and rate must be > 0")
+        self.op = FLOAT
         self.coulomb = coulomb
         self.breakaway = coulomb + stiction
         self.viscous = viscous
@@ -85,7 +101,10 @@ class FrictionObserver:
         self.gain = 0.5 * math.pi * self.b * self.a * self.a
         #: the paper's rho [N*m/(rad^4*s)]
         self.rho_mu = rho / self.gain
-        self.keep_correction = keep_correction
+        self.keep_correction = bool(keep_correction)
+        #: mu_hat at the start of a motion per unit sign, breakaway/a^3, and its Coulomb level coulomb/a^3
+        self._mu_break = self.breakaway / self.a ** 3
+        self._mu_coul = self.coulomb / self.a ** 3
         #: the part of mu_hat due to the correction -rho*e (eq 19 is linear: mu_hat = nominal + this)
         self.mu_corr = 0.0
         self.mu_hat = 0.0
@@ -93,37 +112,52 @@ class FrictionObserver:
         self.F_hat = 0.0
         self._dt = -1.0
         self._E = self._G = 0.0
+        self._derive()
 
-    def reset(self, sign_v: float) -> None:
+    def _derive(self) -> None:
+        # no element has a correction: mu_corr stays 0 and its update can be skipped (same bits)
+        self._corr = bool(np.any(self.rho_mu != 0.0))
+
+    def _set_dt(self, dt: Any) -> None:
+        self._dt = dt
+        self._E = self.op.exp(-self.rate * dt)
+        self._G = (1.0 - self._E) / self.rate
+
+    def reset(self, sign_v: Any) -> None:
         """mu_hat = breakaway/a^3 * sign_v: the initial condition of eq (19) (+ the kept correction, if kept)."""
         self.s = sign_v
-        if not self.keep_correction:
-            self.mu_corr = 0.0
-        self.mu_hat = self.breakaway / self.a ** 3 * sign_v + self.mu_corr
+        self.mu_corr = self.op.where(self.keep_correction, self.mu_corr, 0.0)
+        self.mu_hat = self._mu_break * sign_v + self.mu_corr
 
-    def update(self, sign_v: float, omega: float, e: float, dt: float) -> float:
+    def update(self, sign_v: Any, omega: Any, e: Any, dt: Any) -> Any:
         """Advance one period and return F_hat [N*m].
 
         ``sign_v`` in {-1, 0, 1}: the sign(theta_dot) the caller decides on; ``omega`` [rad/s] the
         velocity of the viscous term; ``e`` = theta - theta_d [rad] (for the correction); ``dt`` [s].
+        Where the sign differs from the last one, mu_hat is reset (:meth:`reset`), elsewhere it
+        follows eq (19) + correction over ``dt``.
         """
-        if sign_v != self.s:
-            self.reset(sign_v)
-        else:
-            if dt != self._dt:
-                self._dt = dt
-                self._E = math.exp(-self.rate * dt)
-                self._G = (1.0 - self._E) / self.rate
-            mu_ss = self.coulomb / self.a ** 3 * sign_v
-            mu_nom = mu_ss + (self.mu_hat - self.mu_corr - mu_ss) * self._E
-            if self.rho_mu != 0.0:
-                self.mu_corr = self.mu_corr * self._E - self.rho_mu * e * self._G
-            self.mu_hat = mu_nom + self.mu_corr
+        if dt is not self._dt:
+            self._set_dt(dt)
+        E = self._E
+        changed = sign_v != self.s
+        mu_corr = self.mu_corr
+        mu_ss = self._mu_coul * sign_v
+        mu_nom = mu_ss + (self.mu_hat - mu_corr - mu_ss) * E
+        if self._corr:
+            corr_next = mu_corr * E - self.rho_mu * e * self._G
+            mu0, mu_corr = self.op.where2(changed, self._mu_break * sign_v, mu_nom,
+                                          mu_corr if self.keep_correction else 0.0, corr_next)
+            self.mu_corr = mu_corr
+        else:   # mu_corr is 0 throughout
+            mu0 = self.op.where(changed, self._mu_break * sign_v, mu_nom)
+        self.mu_hat = mu0 + mu_corr
+        self.s = sign_v
         self.F_hat = self.gain * self.mu_hat + self.viscous * omega
         return self.F_hat
 
 
-class DeadZoneObserver:
+class DeadZoneObserver(Batchable):
     """j_hat of eq (21)-(22) with the correction k*excitation: x = (j_hat [rad], j_hat_dot [rad/s]).
 
         d j_hat/dt = j_hat_dot,   d j_hat_dot/dt = -c*j_hat_dot + k*excitation,   c = alpha2*|theta0|/I.
@@ -144,87 +178,104 @@ class DeadZoneObserver:
     0.012
     """
 
-    __slots__ = ("c", "k", "j", "j_dot", "_dt", "_E", "_H")
+    __slots__ = ("c", "k", "j", "j_dot", "_c1", "_dt", "_E", "_H", "_pos", "_mix")
+    _DERIVED = ("_pos", "_mix")
 
     def __init__(self, viscous: float, theta0: float, inertia: float, k: float, j_init: float,
                  j_dot_init: float = 0.0) -> None:
+        self.op = FLOAT
         self.c = viscous * abs(theta0) / inertia
+        #: c where c > 0, else 1 (a safe divisor; the c <= 0 elements use the undamped formula)
+        self._c1 = self.c if self.c > 0.0 else 1.0
         self.k = k
         self.j = j_init
         self.j_dot = j_dot_init
         self._dt = -1.0
         self._E = self._H = 0.0
+        self._derive()
 
-    def update(self, excitation: float, dt: float) -> float:
-        """Advance eq (22) one period with ``excitation`` [rad] held; return j_hat [rad]."""
-        c = self.c
-        if c > 0.0:
-            if dt != self._dt:
-                self._dt = dt
-                self._E = math.exp(-c * dt)
-                self._H = (1.0 - self._E) / c
-            v_ss = self.k * excitation / c
-            dv = self.j_dot - v_ss
-            self.j += v_ss * dt + dv * self._H
-            self.j_dot = v_ss + dv * self._E
-        else:
+    def _derive(self) -> None:
+        # which elements are damped (c > 0); the branch nobody needs is not computed (same bits):
+        # _mix = 0 all damped, 1 none damped, 2 some damped
+        self._pos = self.c > 0.0
+        n_pos, n = int(np.count_nonzero(self._pos)), int(np.size(self._pos))
+        self._mix = 0 if n_pos == n else (1 if n_pos == 0 else 2)
+
+    def _set_dt(self, dt: Any) -> None:
+        self._dt = dt
+        self._E = self.op.exp(-self.c * dt)
+        self._H = (1.0 - self._E) / self._c1
+
+    def update(self, excitation: Any, dt: Any, gap: bool = False) -> Any:
+        """Advance eq (22) one period with ``excitation`` [rad] held; return j_hat [rad].
+
+        ``gap=True``: ``excitation`` is |dtheta_meas| and the law is driven by |dtheta_meas| - j_hat
+        (:meth:`update_gap`).
+        """
+        if dt is not self._dt:
+            self._set_dt(dt)
+        j, j_dot = self.j, self.j_dot
+        if gap:
+            # the excitation depends on j_hat itself; use the value predicted at mid-period so that
+            # large k*dt^2 stays stable (exact enough: k*dt^2 << 1 in practice)
+            excitation = excitation - (j + 0.5 * j_dot * dt)
+        mix = self._mix
+        if mix != 1:    # c > 0: exact for the held excitation
+            v_ss = self.k * excitation / self._c1
+            dv = j_dot - v_ss
+            j1 = j + (v_ss * dt + dv * self._H)
+            jd1 = v_ss + dv * self._E
+        if mix != 0:    # c = 0: a double integrator
             acc = self.k * excitation
-            self.j += self.j_dot * dt + 0.5 * acc * dt * dt
-            self.j_dot += acc * dt
-        if self.j < 0.0:
-            self.j = 0.0
-            if self.j_dot < 0.0:
-                self.j_dot = 0.0
+            j0 = j + (j_dot * dt + 0.5 * acc * dt * dt)
+            jd0 = j_dot + acc * dt
+            if mix == 2:
+                j1, jd1 = self.op.where2(self._pos, j1, j0, jd1, jd0)
+            else:
+                j1, jd1 = j0, jd0
+        # clamp j_hat >= 0 and then j_hat_dot >= 0; jd1*(jd1 > 0) is jd1 or a zero (jd1 finite)
+        self.j, self.j_dot = self.op.where2(j1 < 0.0, 0.0, j1, jd1 * (jd1 > 0.0), jd1)
         return self.j
 
-    def update_gap(self, abs_delta_theta: float, dt: float) -> float:
+    def update_gap(self, abs_delta_theta: Any, dt: Any) -> Any:
         """One period with excitation = |dtheta_meas| - j_hat [rad] (semi-implicit in j_hat for stability)."""
-        # the excitation depends on j_hat itself; use the value predicted at mid-period so that large
-        # k*dt^2 stays stable (exact enough: k*dt^2 << 1 in practice)
-        j_mid = self.j + 0.5 * self.j_dot * dt
-        return self.update(abs_delta_theta - j_mid, dt)
+        return self.update(abs_delta_theta, dt, True)
 
 
-class TransmittedTorqueObserver:
+class TransmittedTorqueObserver(Batchable):
     """w_hat of eq (25) (direct motion) / eq (34) (reverse motion), using j_hat for j0.
 
     ``stiffness`` K [N*m/rad], ``gamma`` [1/rad]. Direct motion: sign(dtheta) = sign(dtheta_dot);
     reverse: they differ. When either is 0 the observer keeps its previous mode (state ``mode``:
-    +1 direct, -1 reverse), so ŵ does not jump between the two branches on a zero reading.
+    +1.0 direct, -1.0 reverse), so ŵ does not jump between the two branches on a zero reading.
     Inputs must be measurements: dtheta, dtheta_dot from :func:`measured_delta_theta`.
 
     >>> tt = TransmittedTorqueObserver(stiffness=1e4, gamma=20.0)
     >>> round(tt.update(-0.012, -0.1, 0.01, 1e-3), 4), tt.mode   # reducer pushing the load forward
-    (21.3372, 1)
+    (21.3372, 1.0)
     >>> round(tt.update(-0.012, 0.1, 0.01, 1e-3), 4), tt.mode    # parting again
-    (-21.3372, -1)
+    (-21.3372, -1.0)
     """
 
     __slots__ = ("K", "gamma", "mode", "w_hat")
 
     def __init__(self, stiffness: float, gamma: float) -> None:
+        self.op = FLOAT
         self.K = stiffness
         self.gamma = gamma
-        self.mode = 1
+        self.mode = 1.0
         self.w_hat = 0.0
 
-    def update(self, delta_theta: float, delta_omega: float, j_hat: float, dt: float) -> float:
+    def update(self, delta_theta: Any, delta_omega: Any, j_hat: Any, dt: Any) -> Any:
         """Return w_hat [N*m] for the measured ``delta_theta`` [rad], ``delta_omega`` [rad/s] and ``j_hat`` [rad].
 
         ``dt`` [s] is accepted for a uniform interface; the law is static apart from the mode.
+        w_hat = 0 where dtheta = 0.
         """
-        p = delta_theta * delta_omega
-        if p > 0.0:
-            self.mode = 1
-        elif p < 0.0:
-            self.mode = -1
-        if delta_theta > 0.0:
-            s = 1.0
-        elif delta_theta < 0.0:
-            s = -1.0
-        else:
-            self.w_hat = 0.0
-            return 0.0
-        w = self.K * j_hat * (math.exp(-self.gamma * abs(delta_theta)) - 1.0) * s
-        self.w_hat = w if self.mode > 0 else -w
+        op = self.op
+        mode = op.sign_or(delta_theta * delta_omega, self.mode)
+        self.mode = mode
+        # eq (25); eq (34) is its negation: times mode = +-1 (exact)
+        w = self.K * j_hat * (op.exp(-self.gamma * abs(delta_theta)) - 1.0) * op.sign(delta_theta)
+        self.w_hat = w * mode
         return self.w_hat

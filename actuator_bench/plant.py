@@ -53,6 +53,8 @@ class Plant:
         ids = list(built.motor_ids)
         self._motor_slice = slice(min(ids), max(ids) + 1) if ids == list(range(min(ids), max(ids) + 1)) else None
         self._motor_ids = np.array(ids, dtype=int)
+        self._ctrl = self.d.ctrl
+        self._all_motors = ids == list(range(self.m.nu))
         # live views of MjData arrays, resolved once
         self._qpos, self._qvel = self.d.qpos, self.d.qvel
         self._qfrc_applied, self._qfrc_constraint = self.d.qfrc_applied, self.d.qfrc_constraint
@@ -67,10 +69,12 @@ class Plant:
     def set_command(self, u_output: float) -> None:
         """Split an output-shaft torque [N*m] evenly over the motors (motor side: / (gear * count))."""
         per_motor = u_output / (self.gear * self.n_motors)
-        if self._motor_slice is not None:
-            self.d.ctrl[self._motor_slice] = per_motor
+        if self._all_motors:
+            self._ctrl.fill(per_motor)
+        elif self._motor_slice is not None:
+            self._ctrl[self._motor_slice] = per_motor
         else:
-            self.d.ctrl[self._motor_ids] = per_motor
+            self._ctrl[self._motor_ids] = per_motor
 
     # ---------------------------------------------------------------- stepping
     def advance(self) -> None:
@@ -82,14 +86,15 @@ class Plant:
         m, d, ir = self.m, self.d, self.ir
         qvel, qfrc_applied = self._qvel, self._qfrc_applied
         s1, beta = self.stiction, self.stribeck
-        qfrc_applied[ir] = stribeck_passive(qvel[ir], s1, beta)
+        stri = stribeck_passive(qvel.item(ir), s1, beta)
+        qfrc_applied[ir] = stri
         mujoco.mj_step(m, d)
-        self.stribeck_torque = qfrc_applied[ir]
-        self.friction_true = -(self._qfrc_constraint[ir] + self._qfrc_damper[ir] + qfrc_applied[ir])
-        self.torque_transmitted = -self._qfrc_constraint[self.isl]
-        self.u_applied = self._qfrc_actuator[ir]
+        self.stribeck_torque = stri
+        self.friction_true = -(self._qfrc_constraint.item(ir) + self._qfrc_damper.item(ir) + stri)
+        self.torque_transmitted = -self._qfrc_constraint.item(self.isl)
+        self.u_applied = self._qfrc_actuator.item(ir)
         for _ in range(self.substeps - 1):
-            qfrc_applied[ir] = stribeck_passive(qvel[ir], s1, beta)
+            qfrc_applied[ir] = stribeck_passive(qvel.item(ir), s1, beta)
             mujoco.mj_step(m, d)
 
     def step_physics(self) -> None:

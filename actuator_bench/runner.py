@@ -65,6 +65,36 @@ TRACE_COLUMNS: tuple[str, ...] = (
     "torque_transmitted",  # [N*m] C of eq (3), the backlash constraint force (paper's sign)
 )
 
+#: what the loop stores per control step; every other trace is derived from these afterwards
+#: (vectorised, the same IEEE operations, so the values are those the loop computed)
+RECORDED_COLUMNS: tuple[str, ...] = (
+    "theta_reducer", "omega_reducer", "delta_theta", "delta_omega", "theta_load_meas", "theta_motor_meas",
+    "omega_load_est", "u_command", "u", "friction_true", "torque_transmitted",
+)
+
+
+def derive_traces(rec: dict[str, np.ndarray], time: np.ndarray, th_ref: np.ndarray, om_ref: np.ndarray,
+                  al_ref: np.ndarray, gear: float, stiffness: float, extra: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """All traces (TRACE_COLUMNS + extra + w_true) from the recorded columns of the same rows."""
+    n = rec["theta_reducer"].shape[0]
+    th_load = rec["theta_reducer"] + rec["delta_theta"]
+    out = {
+        "time": time[:n], "theta_ref": th_ref[:n], "omega_ref": om_ref[:n], "alpha_ref": al_ref[:n],
+        "theta_load": th_load, "omega_load": rec["omega_reducer"] + rec["delta_omega"],
+        "theta_reducer": rec["theta_reducer"], "omega_reducer": rec["omega_reducer"],
+        "theta_motor": gear * rec["theta_reducer"], "delta_theta": rec["delta_theta"],
+        "delta_omega": rec["delta_omega"], "theta_load_meas": rec["theta_load_meas"],
+        "theta_motor_meas": rec["theta_motor_meas"], "omega_load_est": rec["omega_load_est"],
+        "error": th_load - th_ref[:n], "error_meas": rec["theta_load_meas"] - th_ref[:n],
+        "u_command": rec["u_command"], "u": rec["u"], "friction_true": rec["friction_true"],
+        "torque_transmitted": rec["torque_transmitted"],
+    }
+    for c in extra:
+        out[c] = rec[c]
+    # w of eq (3) as the physics produced it: the nonlinear part C - K*dtheta
+    out["w_true"] = rec["torque_transmitted"] - stiffness * rec["delta_theta"]
+    return {c: np.ascontiguousarray(v) for c, v in out.items()}
+
 
 @dataclass
 class RunResult:
@@ -108,28 +138,41 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
     n = sc.sim.n_control
     T = sc.sim.control_period
     times = np.arange(n) * T
-    th_ref, om_ref, al_ref = (a.tolist() for a in reference_arrays(sc.reference, times))
+    ref_arrays = reference_arrays(sc.reference, times)
+    th_ref, om_ref, al_ref = (a.tolist() for a in ref_arrays)
     t_list = times.tolist()
     sensors = SensorBank(sc.sensors, sc.plant.gear_ratio, T, n, sc.sim.seed)
     ctrl = make_controller(sc)
-    extra = tuple(ctrl.signals())
-    rec = Recorder(TRACE_COLUMNS + extra, n)
+    extra = tuple(ctrl.SIGNAL_NAMES)
+    rec = Recorder(RECORDED_COLUMNS + extra, n)
     gear = sc.plant.gear_ratio
+    K = sc.plant.backlash.stiffness
+    all_columns = TRACE_COLUMNS + extra + ("w_true",)
+
+    def full(rows: np.ndarray, first: int) -> np.ndarray:
+        cols = {c: rows[:, i] for i, c in enumerate(rec.columns)}
+        d = derive_traces(cols, times[first:], ref_arrays[0][first:], ref_arrays[1][first:], ref_arrays[2][first:],
+                          gear, K, extra)
+        return np.column_stack([d[c] for c in all_columns])
+
     warn_view = plant.d.warning.number
     no_warning = warn_view.tobytes()
+    qpos, qvel = plant.d.qpos, plant.d.qvel
+    qr, ir, qs, isl = plant.qr, plant.ir, plant.qs, plant.isl
     diverged: SimulationDiverged | None = None
     u_last = 0.0
     report_every = 500
     for obs in observers:
-        obs.start(sc, built, rec.columns, n)
+        obs.start(sc, built, all_columns, n)
     sent = 0
     wall0 = _time.perf_counter()
     for k in range(n):
         t = t_list[k]
-        th_r, om_r, dth, dom = plant.state()
-        th_load = th_r + dth
-        th_motor = gear * th_r
-        meas = sensors.sample(k, t, th_load, th_motor)
+        th_r = qpos.item(qr)      # Python floats: cheaper arithmetic downstream, same IEEE values
+        dth = qpos.item(qs)
+        om_r = qvel.item(ir)
+        dom = qvel.item(isl)
+        meas = sensors.sample(k, t, th_r + dth, gear * th_r)
         meas.theta_ref = th_ref[k]
         meas.omega_ref = om_ref[k]
         meas.alpha_ref = al_ref[k]
@@ -137,12 +180,8 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
         u_cmd = ctrl.update(meas)
         plant.set_command(u_cmd)
         plant.advance()
-        row = (t, th_ref[k], om_ref[k], al_ref[k], th_load, om_r + dom, th_r, om_r, th_motor, dth, dom,
-               meas.theta_load, meas.theta_motor, meas.omega_load, th_load - th_ref[k],
-               meas.theta_load - th_ref[k], u_cmd, plant.u_applied, plant.friction_true,
-               plant.torque_transmitted)
-        if extra:
-            row = row + tuple(ctrl.signals().values())
+        row = (th_r, om_r, dth, dom, meas.theta_load, meas.theta_motor, meas.omega_load, u_cmd,
+               plant.u_applied, plant.friction_true, plant.torque_transmitted) + ctrl.signal_values()
         u_last = u_cmd
         # MuJoCo flags (and resets) any NaN/inf/huge value of qpos, qvel, qacc or ctrl as a warning
         if warn_view.tobytes() != no_warning:
@@ -154,14 +193,18 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
                 progress(k, n)
             if observers and len(rec) - sent >= chunk_steps:
                 rec.flush()
-                view = rec.buf[sent:rec.n]
+                block = full(rec.buf[sent:rec.n], sent)
                 for obs in observers:
-                    obs.chunk(view, sent)
+                    obs.chunk(block, sent)
                 sent = rec.n
     wall = _time.perf_counter() - wall0
-    traces = rec.arrays()
-    # w of eq (3) as the physics produced it: the nonlinear part C - K*dtheta
-    traces["w_true"] = traces["torque_transmitted"] - sc.plant.backlash.stiffness * traces["delta_theta"]
+    recorded = rec.arrays()
+    traces = derive_traces(recorded, times, *ref_arrays, gear, K, extra)
+    if observers and rec.n > sent:
+        block = full(rec.buf[sent:rec.n], sent)
+        for obs in observers:
+            obs.chunk(block, sent)
+        sent = rec.n
     if progress is not None:
         progress(rec.n, n)
     metrics: dict[str, Any] = {}
@@ -180,13 +223,8 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
     if diverged is not None:
         metrics.update({"diverged_at_time": diverged.time, "diverged_at_step": diverged.step,
                         "diverged_reason": diverged.reason})
-    if observers:
-        if rec.n > sent:
-            view = rec.buf[sent:rec.n]
-            for obs in observers:
-                obs.chunk(view, sent)
-        for obs in observers:
-            obs.finish(traces, metrics)
+    for obs in observers:
+        obs.finish(traces, metrics)
     return RunResult(sc, traces, metrics, diverged, built)
 
 

@@ -1,0 +1,213 @@
+"""Many runs at once on ``mujoco.batch``: the same sensors, laws and controllers, vectorised.
+
+Scenarios that share a model structure, a time base and a controller kind run together as one
+``mujoco.batch.Batch`` (one compiled, K-calibrated MjModel per simulation via ``set_models``). Per
+control step the loop is the single run's loop (``actuator_bench.runner``) with every scalar
+replaced by an ``(nsim,)`` array: the encoders (:class:`~actuator_bench.sensors.SensorBank` with
+arrays), the controller (:func:`actuator_bench.controllers.stack` of the variants' controllers),
+the torque split, the Stribeck term of the plant (:func:`actuator_bench.laws.stribeck_passive`)
+each physics substep, and the forces of the first substep. MuJoCo's batch is bit-identical to a
+loop over ``MjData``; the laws are one implementation for floats and arrays with the same
+operations in the same order; so each variant's traces, and hence its metrics, are the same bits
+as ``run`` of that variant alone (tested).
+
+Only the traces the metrics need are stored (``METRIC_TRACES``), as (n_samples, nsim) arrays.
+A simulation that raises a MuJoCo warning stops there (status ``diverged``); the others go on.
+
+Example
+-------
+>>> from actuator_bench.scenario import load_scenario
+>>> scs = [load_scenario("paper_simulation", ["sim.duration=0.2", f"controller.kp={kp}"]) for kp in (5, 10)]
+>>> [r.metrics["status"] for r in run_batch(scs)]
+['ok', 'ok']
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+from .controllers import make_controller, stack
+from .laws import stribeck_passive
+from .metrics import estimation_metrics, tracking_metrics
+from .model import build_model
+from .reference import reference_arrays
+from .scenario import Scenario
+from .sensors import SensorBank
+
+#: traces kept per simulation (what tracking_metrics and estimation_metrics read)
+METRIC_TRACES = ("time", "error", "u_command", "u", "friction_true", "torque_transmitted", "delta_theta",
+                 "friction_hat", "w_hat")
+
+#: metrics a sweep reports (the deterministic ones of metrics.json; wall time is per batch)
+DETERMINISTIC_METRICS = ("rms_error", "max_error", "u_rms", "u_max", "u_total_variation", "saturation_fraction",
+                         "friction_rms_error", "w_rms_error", "samples_scored", "steps", "control_steps", "sim_time_s")
+
+
+@dataclass
+class BatchRunResult:
+    """One simulation of a batch: its scenario, metrics (status ``ok``/``diverged``), traces kept."""
+
+    scenario: Scenario
+    metrics: dict[str, Any]
+    traces: dict[str, np.ndarray]
+
+
+def group_key(sc: Scenario) -> tuple:
+    """Scenarios with equal keys can share one Batch (same sizes, time base and controller class)."""
+    s = sc.sim
+    return (sc.plant.motors.count, s.timestep, s.control_period, s.n_control, s.integrator, sc.controller.kind)
+
+
+def run_batch(scenarios: Sequence[Scenario], nthread: int | None = None,
+              progress: Callable[[int, int], None] | None = None, max_batch: int = 256) -> list[BatchRunResult]:
+    """Run every scenario; results in input order. Groups by :func:`group_key`, ``max_batch`` sims per Batch."""
+    out: list[BatchRunResult | None] = [None] * len(scenarios)
+    groups: dict[tuple, list[int]] = {}
+    for i, sc in enumerate(scenarios):
+        groups.setdefault(group_key(sc), []).append(i)
+    chunks = [idx[j:j + max_batch] for idx in groups.values() for j in range(0, len(idx), max_batch)]
+    total = sum(scenarios[c[0]].sim.n_control for c in chunks)
+    done = 0
+    for chunk in chunks:
+        def prog(k: int, n: int, _base: int = done) -> None:
+            if progress is not None:
+                progress(_base + k, total)
+        res = _run_group([scenarios[i] for i in chunk], nthread, prog)
+        for i, r in zip(chunk, res):
+            out[i] = r
+        done += scenarios[chunk[0]].sim.n_control
+    if progress is not None:
+        progress(total, total)
+    return [r for r in out if r is not None]
+
+
+def _stack_sensors(banks: list[SensorBank]) -> SensorBank:
+    """One SensorBank whose channel settings and noise are (nsim,) arrays (row k = all sims at step k)."""
+    b = banks[0].__class__.__new__(banks[0].__class__)
+    b.T = banks[0].T
+    b.gear_ratio = np.array([x.gear_ratio for x in banks])
+    b.meas = banks[0].meas.__class__()
+    for name in ("load", "motor"):
+        chans = [getattr(x, name) for x in banks]
+        ch = chans[0].__class__.stacked(chans)
+        setattr(b, name, ch)
+    return b
+
+
+def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int, int], None]) -> list[BatchRunResult]:
+    nsim = len(scs)
+    sc0 = scs[0]
+    n = sc0.sim.n_control
+    T = sc0.sim.control_period
+    substeps = sc0.sim.substeps
+    builts = [build_model(sc) for sc in scs]
+    b = mjbatch.Batch(builts[0].model, nsim=nsim, nthread=nthread or 0) if nthread else mjbatch.Batch(builts[0].model, nsim=nsim)
+    b.set_models([x.model for x in builts])
+    m0 = builts[0].model
+    ir = builts[0].dof_reducer
+    isl = builts[0].dof_slack
+    qr = int(m0.jnt_qposadr[m0.joint("reducer").id])
+    qs = int(m0.jnt_qposadr[m0.joint("slack").id])
+    motor_ids = np.array(builts[0].motor_ids)
+    qpos, qvel, ctrl, qfa = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("qfrc_applied")
+    qfc, qfd, qfact = b.bind("qfrc_constraint"), b.bind("qfrc_damper"), b.bind("qfrc_actuator")
+
+    times = np.arange(n) * T
+    refs = [reference_arrays(sc.reference, times) for sc in scs]
+    th_ref = np.stack([r[0] for r in refs], axis=1)   # (n, nsim)
+    om_ref = np.stack([r[1] for r in refs], axis=1)
+    al_ref = np.stack([r[2] for r in refs], axis=1)
+    sensors = _stack_sensors([SensorBank(sc.sensors, sc.plant.gear_ratio, T, n, sc.sim.seed) for sc in scs])
+    ctrl_law = stack([make_controller(sc) for sc in scs])
+    gear = np.array([sc.plant.gear_ratio for sc in scs])
+    split = gear * np.array([float(sc.plant.motors.count) for sc in scs])
+    s1 = np.array([sc.plant.friction.stiction for sc in scs])
+    beta = np.array([sc.plant.friction.stribeck for sc in scs])
+
+    rec = {c: np.full((n, nsim), np.nan) for c in METRIC_TRACES}
+    alive = np.ones(nsim, dtype=bool)
+    stop_step = np.full(nsim, n)
+    reasons: dict[int, str] = {}
+    u_last = np.zeros(nsim)
+    zero_w = b.warning[..., 1].sum(axis=1)
+    wall0 = _time.perf_counter()
+    for k in range(n):
+        t = k * T
+        th_r = qpos[:, qr].copy()      # copies: the bound arrays are live views of the batch state
+        dth = qpos[:, qs].copy()
+        th_load = th_r + dth
+        th_motor = gear * th_r
+        meas = sensors.sample(k, t, th_load, th_motor)
+        meas.theta_ref = th_ref[k]
+        meas.omega_ref = om_ref[k]
+        meas.alpha_ref = al_ref[k]
+        meas.u_last = u_last
+        u_cmd = ctrl_law.update(meas)
+        ctrl[:, motor_ids] = (u_cmd / split)[:, None]
+        ids = None if alive.all() else np.flatnonzero(alive)
+        for i in range(substeps):
+            qfa[:, ir] = stribeck_passive(qvel[:, ir], s1, beta)
+            if ids is None:
+                b.step()
+            else:
+                b.step(ids)
+            if i == 0:
+                f_true = -(qfc[:, ir] + qfd[:, ir] + qfa[:, ir])
+                c_true = -qfc[:, isl]
+                u_app = qfact[:, ir].copy()
+        f_hat, _, _, w_hat = ctrl_law.signal_values()   # SIGNAL_NAMES order: friction_hat, mu_hat, j_hat, w_hat
+        u_last = u_cmd
+        warn = b.warning[..., 1].sum(axis=1)
+        newly = alive & (warn != zero_w)
+        if newly.any():
+            for j in np.flatnonzero(newly):
+                stop_step[j] = k
+                reasons[int(j)] = _warning_text(b.warning[j])
+            alive &= ~newly
+        row = rec
+        row["time"][k] = t
+        row["error"][k] = th_load - th_ref[k]
+        row["u_command"][k] = u_cmd
+        row["u"][k] = u_app
+        row["friction_true"][k] = f_true
+        row["torque_transmitted"][k] = c_true
+        row["delta_theta"][k] = dth
+        row["friction_hat"][k] = f_hat
+        row["w_hat"][k] = w_hat
+        if k % 500 == 0:
+            progress(k, n)
+        if not alive.any():
+            break
+    wall = _time.perf_counter() - wall0
+    results = []
+    for j, sc in enumerate(scs):
+        kk = int(stop_step[j])
+        tr = {c: np.ascontiguousarray(rec[c][:kk, j]) for c in METRIC_TRACES}
+        tr["w_true"] = tr["torque_transmitted"] - sc.plant.backlash.stiffness * tr["delta_theta"]
+        metrics: dict[str, Any] = {}
+        if kk:
+            metrics.update(tracking_metrics(tr, sc.metrics.settle, sc.plant.torque_limit_output))
+            metrics.update(estimation_metrics(tr, sc.metrics.settle))
+        metrics.update({"steps": kk * substeps, "control_steps": kk, "sim_time_s": kk * T,
+                        "wall_time_s": wall / nsim, "status": "ok" if j not in reasons else "diverged"})
+        if j in reasons:
+            metrics.update({"diverged_at_time": kk * T, "diverged_at_step": kk, "diverged_reason": reasons[j]})
+        results.append(BatchRunResult(sc, metrics, tr))
+    return results
+
+
+def _warning_text(w: np.ndarray) -> str:
+    out = [f"{mujoco.mjtWarning(i).name} x{int(w[i, 1])}" for i in range(w.shape[0]) if w[i, 1]]
+    return ", ".join(out)
+
+
+def replace_kind(sc: Scenario, kind: str) -> Scenario:
+    """``sc`` with another controller kind (helper for sweeps over controllers)."""
+    return dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind=kind))

@@ -1,0 +1,253 @@
+"""Grid and Monte Carlo sweeps: variants of one scenario, run together on ``mujoco.batch``.
+
+A variant is a list of ``KEY=VALUE`` overrides of the base scenario (the same ``--set`` mechanism as
+``run``), so a variant may change model values, observer/controller parameters and the controller
+kind. ``--grid KEY=v1,v2,...`` gives every combination; ``--random KEY=normal(mu,sd)`` or
+``KEY=uniform(a,b)`` with ``--n N`` gives N draws (seeded by ``--seed``), crossed with the grid.
+
+Results: ``sweep.csv`` (one row per variant: a column per swept key named exactly as given, then
+the metrics under their ``metrics.json`` names, then ``status``) and ``sweep.png`` (each metric
+against each swept key). Locally the variants run through :func:`actuator_bench.batch.run_batch`;
+with ``executor="dask"`` they are split into chunks run on a Dask distributed cluster (each worker
+imports this package and runs :func:`run_chunk`); the CSV is the same.
+
+Example
+-------
+>>> spec = parse_sweep(["controller.kp=5,10"], [], n=0, seed=0)
+>>> spec.keys, spec.variants
+(['controller.kp'], [['controller.kp=5'], ['controller.kp=10']])
+>>> parse_sweep([], ["plant.load_inertia=uniform(8, 12)"], n=2, seed=0).random_keys
+('plant.load_inertia',)
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import itertools
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .batch import DETERMINISTIC_METRICS, run_batch
+from .errors import ScenarioError
+from .scenario import apply_override, read_scenario_source, scenario_from_dict, yaml_load
+
+#: columns of sweep.csv after the swept keys
+CSV_METRICS = DETERMINISTIC_METRICS
+
+_RANDOM = re.compile(r"^\s*(normal|uniform)\(\s*([^,()]+)\s*,\s*([^,()]+)\s*\)\s*$")
+
+
+@dataclass
+class SweepSpec:
+    """The swept keys (in CSV order) and each variant's overrides (``KEY=VALUE`` strings)."""
+
+    keys: list[str]
+    variants: list[list[str]]
+    values: list[list[Any]]
+    random_keys: tuple[str, ...] = ()
+
+
+def _split_key(text: str, flag: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise ScenarioError(flag, text, "KEY=VALUES, e.g. plant.friction.coulomb=6,8,10")
+    key, vals = text.split("=", 1)
+    key = key.strip()
+    if not key or any(not p for p in key.split(".")):
+        raise ScenarioError(flag, text, "a dotted scenario key before '='")
+    return key, vals
+
+
+def _fmt(v: Any) -> str:
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def parse_sweep(grid: Sequence[str], random: Sequence[str], n: int, seed: int) -> SweepSpec:
+    """Build the variants of ``--grid`` and ``--random`` (``n`` draws, generator seeded with ``seed``)."""
+    axes: list[tuple[str, list[Any]]] = []
+    for g in grid:
+        key, vals = _split_key(g, "--grid")
+        items = [x.strip() for x in vals.split(",")]
+        if not items or any(x == "" for x in items):
+            raise ScenarioError("--grid", g, "KEY=v1,v2,... with no empty value")
+        axes.append((key, [yaml_load(x) for x in items]))
+    rnd: list[tuple[str, str, float, float]] = []
+    for r in random:
+        key, dist = _split_key(r, "--random")
+        mt = _RANDOM.match(dist)
+        if not mt:
+            raise ScenarioError("--random", r, "KEY=normal(mu,sd) or KEY=uniform(a,b)")
+        try:
+            p1, p2 = float(mt.group(2)), float(mt.group(3))
+        except ValueError:
+            raise ScenarioError("--random", r, "numeric distribution parameters") from None
+        if not (math.isfinite(p1) and math.isfinite(p2)) or (mt.group(1) == "normal" and p2 < 0) or \
+                (mt.group(1) == "uniform" and p2 < p1):
+            raise ScenarioError("--random", r, "normal(mu, sd >= 0) or uniform(a, b >= a), finite")
+        rnd.append((key, mt.group(1), p1, p2))
+    keys = [k for k, _ in axes] + [k for k, *_ in rnd]
+    if len(set(keys)) != len(keys):
+        raise ScenarioError("--grid/--random", ",".join(keys), "each key swept once")
+    if not keys:
+        raise ScenarioError("sweep", "", "at least one --grid or --random")
+    if rnd and n < 1:
+        raise ScenarioError("--n", n, "an integer >= 1 with --random")
+    rng = np.random.default_rng(seed)
+    draws: list[list[float]] = []
+    for _ in range(n if rnd else 0):
+        row = []
+        for _, kind, p1, p2 in rnd:
+            row.append(float(rng.normal(p1, p2)) if kind == "normal" else float(rng.uniform(p1, p2)))
+        draws.append(row)
+    combos = list(itertools.product(*[vals for _, vals in axes])) if axes else [()]
+    variants, values = [], []
+    for combo in combos:
+        for draw in (draws if rnd else [[]]):
+            vals = list(combo) + list(draw)
+            values.append(vals)
+            variants.append([f"{k}={_fmt(v)}" for k, v in zip(keys, vals)])
+    return SweepSpec(keys, variants, values, tuple(k for k, *_ in rnd))
+
+
+def build_variants(source: str, base_overrides: Sequence[str], spec: SweepSpec) -> tuple[list[Any], list[str]]:
+    """Validated scenarios of every variant, or ``None`` and a reason where a *random* draw is invalid.
+
+    A grid value that is invalid is bad input (raised); a random draw outside a key's range makes
+    only that row ``invalid``.
+    """
+    raw, _ = read_scenario_source(source)
+    for o in base_overrides:
+        apply_override(raw, o)
+    out, status = [], []
+    for ov in spec.variants:
+        r = copy.deepcopy(raw)
+        for o in ov:
+            apply_override(r, o)
+        try:
+            out.append(scenario_from_dict(r))
+            status.append("")
+        except ScenarioError as exc:
+            if exc.key in spec.random_keys:
+                out.append(None)
+                status.append(f"invalid: {exc}")
+            else:
+                raise
+    return out, status
+
+
+def run_chunk(source: str, base_overrides: list[str], variants: list[list[str]],
+              nthread: int | None = None) -> list[dict[str, Any]]:
+    """Run a chunk of variants on one ``mujoco.batch`` (the unit of work of a Dask task)."""
+    raw, _ = read_scenario_source(source)
+    for o in base_overrides:
+        apply_override(raw, o)
+    scs = []
+    for ov in variants:
+        r = copy.deepcopy(raw)
+        for o in ov:
+            apply_override(r, o)
+        scs.append(scenario_from_dict(r))
+    return [res.metrics for res in run_batch(scs, nthread=nthread)]
+
+
+def run_sweep(source: str, base_overrides: Sequence[str], spec: SweepSpec, *, executor: str = "local",
+              scheduler: str | None = None, chunk: int = 64, nthread: int | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Metrics of every variant (with ``status``), in variant order."""
+    scs, status = build_variants(source, base_overrides, spec)
+    ok_idx = [i for i, s in enumerate(scs) if s is not None]
+    results: list[dict[str, Any]] = [{"status": status[i]} for i in range(len(scs))]
+    if executor == "local":
+        metrics = [r.metrics for r in run_batch([scs[i] for i in ok_idx], nthread=nthread, progress=progress)]
+    elif executor == "dask":
+        if not scheduler:
+            raise ScenarioError("--scheduler", scheduler, "the address of a Dask scheduler, e.g. tcp://127.0.0.1:8786")
+        metrics = _run_dask(source, list(base_overrides), [spec.variants[i] for i in ok_idx], scheduler, chunk,
+                            progress)
+    else:
+        raise ScenarioError("--executor", executor, "local or dask")
+    for i, m in zip(ok_idx, metrics):
+        results[i] = m
+    return results
+
+
+def _run_dask(source: str, base: list[str], variants: list[list[str]], scheduler: str, chunk: int,
+              progress: Callable[[int, int], None] | None) -> list[dict[str, Any]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ScenarioError("--executor", "dask", "the optional dependency: pip install 'actuator-bench[dask]'") from None
+    path = Path(source)
+    src = str(path.resolve()) if path.exists() else source
+    try:
+        client = Client(scheduler, timeout=10)
+    except OSError as exc:
+        raise ScenarioError("--scheduler", scheduler, f"a reachable Dask scheduler ({exc})") from None
+    try:
+        chunks = [variants[i:i + chunk] for i in range(0, len(variants), chunk)]
+        futures = [client.submit(run_chunk, src, base, c, pure=False) for c in chunks]
+        index = {f.key: i for i, f in enumerate(futures)}
+        parts: list[list[dict[str, Any]] | None] = [None] * len(chunks)
+        done = 0
+        for fut in as_completed(futures):
+            parts[index[fut.key]] = fut.result()
+            done += 1
+            if progress is not None:
+                progress(done, len(chunks))
+    finally:
+        client.close()
+    return [m for p in parts if p is not None for m in p]
+
+
+def write_csv(path: Path, spec: SweepSpec, results: list[dict[str, Any]]) -> None:
+    """``sweep.csv``: swept keys as given, then :data:`CSV_METRICS`, then ``status``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(list(spec.keys) + list(CSV_METRICS) + ["status"])
+        for vals, m in zip(spec.values, results):
+            w.writerow([_fmt(v) for v in vals] + [_fmt(m.get(c, float("nan"))) for c in CSV_METRICS]
+                       + [m.get("status", "")])
+
+
+def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
+               metrics: Sequence[str] = ("rms_error", "u_rms")) -> None:
+    """``sweep.png``: each metric against each swept key (categorical keys as positions)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    nk, nm = len(spec.keys), len(metrics)
+    fig, axes = plt.subplots(nm, nk, figsize=(4.5 * nk, 3.2 * nm), squeeze=False)
+    kind_col = spec.keys.index("controller.kind") if "controller.kind" in spec.keys else None
+    for c, key in enumerate(spec.keys):
+        xs = [v[c] for v in spec.values]
+        numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs)
+        cats = sorted({str(x) for x in xs}) if not numeric else []
+        for r, met in enumerate(metrics):
+            ax = axes[r][c]
+            groups: dict[str, list[int]] = {}
+            for i, v in enumerate(spec.values):
+                g = str(v[kind_col]) if kind_col is not None and kind_col != c else "all"
+                groups.setdefault(g, []).append(i)
+            for g, idx in groups.items():
+                x = [xs[i] if numeric else cats.index(str(xs[i])) for i in idx]
+                y = [results[i].get(met, float("nan")) for i in idx]
+                order = np.argsort(x)
+                ax.plot(np.array(x)[order], np.array(y, dtype=float)[order], "o-" if numeric else "o", label=g, ms=4)
+            if not numeric:
+                ax.set_xticks(range(len(cats)), cats, rotation=20)
+            ax.set_xlabel(key)
+            ax.set_ylabel(met + (" [rad]" if "error" in met else " [N*m]" if met.startswith("u_") else ""))
+            ax.grid(True, alpha=0.3)
+            if len(groups) > 1:
+                ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
