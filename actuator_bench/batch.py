@@ -66,8 +66,15 @@ def group_key(sc: Scenario) -> tuple:
 
 
 def run_batch(scenarios: Sequence[Scenario], nthread: int | None = None,
-              progress: Callable[[int, int], None] | None = None, max_batch: int = 256) -> list[BatchRunResult]:
-    """Run every scenario; results in input order. Groups by :func:`group_key`, ``max_batch`` sims per Batch."""
+              progress: Callable[[int, int], None] | None = None, max_batch: int = 256,
+              timing: dict[str, float] | None = None) -> list[BatchRunResult]:
+    """Run every scenario; results in input order. Groups by :func:`group_key`, ``max_batch`` sims per Batch.
+
+    ``timing``, if given, receives ``build_s`` (model builds) and ``loop_s`` (the stepping loops) [s].
+    """
+    timing = timing if timing is not None else {}
+    timing.setdefault("build_s", 0.0)
+    timing.setdefault("loop_s", 0.0)
     out: list[BatchRunResult | None] = [None] * len(scenarios)
     groups: dict[tuple, list[int]] = {}
     for i, sc in enumerate(scenarios):
@@ -79,7 +86,7 @@ def run_batch(scenarios: Sequence[Scenario], nthread: int | None = None,
         def prog(k: int, n: int, _base: int = done) -> None:
             if progress is not None:
                 progress(_base + k, total)
-        res = _run_group([scenarios[i] for i in chunk], nthread, prog)
+        res = _run_group([scenarios[i] for i in chunk], nthread, prog, timing)
         for i, r in zip(chunk, res):
             out[i] = r
         done += scenarios[chunk[0]].sim.n_control
@@ -101,13 +108,16 @@ def _stack_sensors(banks: list[SensorBank]) -> SensorBank:
     return b
 
 
-def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int, int], None]) -> list[BatchRunResult]:
+def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int, int], None],
+               timing: dict[str, float]) -> list[BatchRunResult]:
     nsim = len(scs)
+    t_build = _time.perf_counter()
     sc0 = scs[0]
     n = sc0.sim.n_control
     T = sc0.sim.control_period
     substeps = sc0.sim.substeps
     builts = [build_model(sc) for sc in scs]
+    timing["build_s"] += _time.perf_counter() - t_build
     b = mjbatch.Batch(builts[0].model, nsim=nsim, nthread=nthread or 0) if nthread else mjbatch.Batch(builts[0].model, nsim=nsim)
     b.set_models([x.model for x in builts])
     m0 = builts[0].model
@@ -137,6 +147,8 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
     reasons: dict[int, str] = {}
     u_last = np.zeros(nsim)
     zero_w = b.warning[..., 1].sum(axis=1)
+    zero_total = int(zero_w.sum())
+    all_motors = motor_ids.tolist() == list(range(m0.nu))
     wall0 = _time.perf_counter()
     for k in range(n):
         t = k * T
@@ -150,7 +162,10 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
         meas.alpha_ref = al_ref[k]
         meas.u_last = u_last
         u_cmd = ctrl_law.update(meas)
-        ctrl[:, motor_ids] = (u_cmd / split)[:, None]
+        if all_motors:
+            ctrl[:] = (u_cmd / split)[:, None]
+        else:
+            ctrl[:, motor_ids] = (u_cmd / split)[:, None]
         ids = None if alive.all() else np.flatnonzero(alive)
         for i in range(substeps):
             qfa[:, ir] = stribeck_passive(qvel[:, ir], s1, beta)
@@ -164,9 +179,12 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
                 u_app = qfact[:, ir].copy()
         f_hat, _, _, w_hat = ctrl_law.signal_values()   # SIGNAL_NAMES order: friction_hat, mu_hat, j_hat, w_hat
         u_last = u_cmd
-        warn = b.warning[..., 1].sum(axis=1)
-        newly = alive & (warn != zero_w)
-        if newly.any():
+        wcounts = b.warning[..., 1]
+        if int(wcounts.sum()) != zero_total:   # some simulation raised a warning this step
+            warn = wcounts.sum(axis=1)
+            newly = alive & (warn != zero_w)
+            zero_w = np.where(newly, warn, zero_w)
+            zero_total = int(zero_w.sum())
             for j in np.flatnonzero(newly):
                 stop_step[j] = k
                 reasons[int(j)] = _warning_text(b.warning[j])
@@ -186,6 +204,7 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
         if not alive.any():
             break
     wall = _time.perf_counter() - wall0
+    timing["loop_s"] += wall
     results = []
     for j, sc in enumerate(scs):
         kk = int(stop_step[j])

@@ -59,8 +59,8 @@ def stribeck_passive(omega: Num, stiction: float, stribeck: float) -> Num:
     True
     """
     op = ARRAY if isinstance(omega, _ndarray) else FLOAT
-    # f * sign(omega): f, -f or 0.0 (f = 0 at omega = 0) exactly as the sign selection it replaces
-    return stiction * (1.0 - op.exp(-stribeck * abs(omega))) * op.sign(omega)
+    # f with the sign of omega; f = 0 at omega = 0 (the result is then +-0.0, the sign of omega's zero)
+    return op.copysign(stiction * (1.0 - op.exp(-stribeck * abs(omega))), omega)
 
 
 def dead_zone_torque(delta_theta: Num, stiffness: float, half_width: float) -> Num:

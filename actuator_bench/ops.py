@@ -28,6 +28,8 @@ this namespace:
     equivalence; numpy's kernel gives the same bits for a scalar as for any element of an array
     (tested in tests/test_vectorised.py). The scalar call costs ~0.5 us (math.exp: 0.1 us), the
     array call ~1.4 us for 64 elements (math.exp mapped over them: ~16 us).
+``copysign(x, y)``
+    |x| with the sign bit of y (IEEE, exact in both worlds; -0.0 and +0.0 keep their sign).
 ``floor(x)``
     ``math.floor`` (an int for floats: exact in arithmetic for |x| < 2**53) / ``numpy.floor``
     (the same values; -0.0 where ``math.floor`` gives the int 0).
@@ -66,7 +68,7 @@ _float = np.float64
 class Ops:
     """A namespace of elementwise operations (see the module docstring); :data:`FLOAT` and :data:`ARRAY` are the two."""
 
-    __slots__ = ("name", "where", "where2", "sign", "sign_or", "clip", "exp", "tanh", "floor")
+    __slots__ = ("name", "where", "where2", "sign", "sign_or", "clip", "exp", "tanh", "floor", "copysign")
 
     def __init__(self, name: str, **fns: Callable[..., Any]) -> None:
         self.name = name
@@ -113,7 +115,7 @@ def _f_tanh(x: float) -> float:
 _np_exp, _np_tanh = np.exp, np.tanh
 
 FLOAT = Ops("FLOAT", where=_f_where, where2=_f_where2, sign=_f_sign, sign_or=_f_sign_or, clip=_f_clip,
-            exp=_f_exp, tanh=_f_tanh, floor=math.floor)
+            exp=_f_exp, tanh=_f_tanh, floor=math.floor, copysign=math.copysign)
 
 
 # ---------------------------------------------------------------------------- arrays (a batch)
@@ -152,7 +154,7 @@ def _a_clip(x: np.ndarray, lo: Any, hi: Any) -> np.ndarray:
 
 
 ARRAY = Ops("ARRAY", where=_a_where, where2=_a_where2, sign=_a_sign, sign_or=_a_sign_or, clip=_a_clip,
-            exp=np.exp, tanh=np.tanh, floor=np.floor)
+            exp=np.exp, tanh=np.tanh, floor=np.floor, copysign=np.copysign)
 
 
 def of(x: Any) -> Ops:

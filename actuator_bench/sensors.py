@@ -62,7 +62,7 @@ def quantise(theta: float, counts_per_rev: int) -> float:
 class _Channel:
     """One encoder and its velocity estimator; fields are floats (one run) or (nsim,) arrays (batch)."""
 
-    __slots__ = ("cpr", "q", "noise", "prev", "vel", "alpha", "first", "batch")
+    __slots__ = ("cpr", "q", "noise", "prev", "vel", "alpha", "first", "batch", "has_noise", "has_q")
 
     def __init__(self, enc: Encoder, noise: np.ndarray, alpha: float) -> None:
         self.cpr = enc.counts_per_rev
@@ -73,6 +73,8 @@ class _Channel:
         self.alpha = alpha
         self.first = True
         self.batch = False
+        self.has_noise = enc.noise_std > 0
+        self.has_q = enc.counts_per_rev > 0
 
     @classmethod
     def stacked(cls, chans: list["_Channel"]) -> "_Channel":
@@ -86,16 +88,21 @@ class _Channel:
         ch.alpha = np.array([c.alpha for c in chans])
         ch.first = True
         ch.batch = True
+        # structural: skip the work no simulation needs (a run without noise adds no zeros, either)
+        ch.has_noise = any(c.has_noise for c in chans)
+        ch.has_q = any(c.has_q for c in chans)
         return ch
 
     def read(self, k: int, theta_true, T: float):
         """(reading [rad], velocity estimate [rad/s]) at sample ``k`` from the true angle."""
-        theta = theta_true + self.noise[k]
+        theta = theta_true + self.noise[k] if self.has_noise else theta_true
         q = self.q
-        if self.batch:
+        if not self.has_q:
+            y = theta
+        elif self.batch:
             y = np.where(self.cpr > 0, q * np.floor(theta / q + 0.5), theta)
         else:
-            y = q * math.floor(theta / q + 0.5) if self.cpr > 0 else theta   # = quantise(theta, cpr)
+            y = q * math.floor(theta / q + 0.5)   # = quantise(theta, cpr)
         if self.first:
             self.first = False
             raw = 0.0 * y

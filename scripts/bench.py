@@ -1,12 +1,19 @@
 #!/usr/bin/env python3
-"""Speed of a run against bare MuJoCo, measured in one process (ratios: machines are noisy).
+"""Speed of runs and sweeps against bare MuJoCo, measured in one process (ratios: machines are noisy).
 
-single_vs_bare   wall time of the paper scenario run (``run_scenario``: build excluded, loop with
-                 sensors, controller, recorder) / a bare ``mj_step`` loop over the same compiled
-                 model and number of physics steps. Best of ``--repeat`` for each.
-paper_run_wall_s wall time of the whole paper run including the model build.
+single_vs_bare   wall time of the paper scenario run's loop (``run_scenario``: sensors, controller,
+                 recorder, physics) / a bare ``mj_step`` loop over the same compiled model and
+                 number of physics steps, replaying the run's motor controls (same motion, so the
+                 same solver work; ``single_vs_bare_at_rest`` is against a loop from rest with zero
+                 controls, where the solver has almost nothing to do). Best of ``--repeat``.
+paper_run_wall_s wall time of the whole paper run, model build included.
+sweep_vs_bare    wall time of a ``--sweep-n``-variant sweep of the paper scenario on mujoco.batch
+                 (variants: observer alpha0 from 60 % to 140 % of the plant's, controller
+                 ``--sweep-kind``), loop only / bare ``Batch.step`` of the same per-variant models
+                 for the same number of physics steps replaying each variant's motor controls
+                 (``sweep_vs_bare_at_rest``: from rest, zero controls). ``sweep_build_s`` beside it.
 
-Usage: python scripts/bench.py [--json] [--repeat 3] [--kind pd]
+Usage: python scripts/bench.py [--json] [--repeat 3] [--kind pd] [--sweep-n 64] [--sweep-kind paper_smooth]
 """
 
 from __future__ import annotations
@@ -18,17 +25,48 @@ import platform
 import time
 
 import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
 
+from actuator_bench.batch import run_batch
 from actuator_bench.model import build_model
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import load_scenario
 
 
 def bare_steps(model: mujoco.MjModel, nstep: int) -> float:
+    """mj_step loop from rest with zero controls (the actuator never moves: the cheapest physics)."""
     data = mujoco.MjData(model)
     t0 = time.perf_counter()
     for _ in range(nstep):
         mujoco.mj_step(model, data)
+    return time.perf_counter() - t0
+
+
+def replay_steps(model: mujoco.MjModel, per_motor: np.ndarray, substeps: int) -> float:
+    """mj_step loop replaying the run's motor controls (one write per control period): the same
+    motion, so the same constraint-solver work, with none of the bench's Python."""
+    data = mujoco.MjData(model)
+    ctrl = data.ctrl
+    seq = per_motor.tolist()
+    t0 = time.perf_counter()
+    for c in seq:
+        ctrl.fill(c)
+        for _ in range(substeps):
+            mujoco.mj_step(model, data)
+    return time.perf_counter() - t0
+
+
+def replay_batch(models: list, per_motor: np.ndarray, substeps: int) -> float:
+    """Batch.step loop replaying every variant's motor controls (per_motor: n_control x nsim)."""
+    b = mjbatch.Batch(models[0], nsim=len(models))
+    b.set_models(models)
+    ctrl = b.bind("ctrl")
+    t0 = time.perf_counter()
+    for row in per_motor:
+        ctrl[:, :] = row[:, None]
+        for _ in range(substeps):
+            b.step()
     return time.perf_counter() - t0
 
 
@@ -37,28 +75,71 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--kind", default=None, help="controller.kind (default: the scenario's)")
+    ap.add_argument("--sweep-n", type=int, default=64, help="variants of the sweep benchmark (0: skip)")
+    ap.add_argument("--sweep-kind", default="paper_smooth", help="controller.kind of the sweep variants")
+    ap.add_argument("--sweep-duration", type=float, default=5.0, help="simulated seconds per sweep variant")
     args = ap.parse_args()
     overrides = [f"controller.kind={args.kind}"] if args.kind else []
     sc = load_scenario("paper_simulation", overrides)
     nstep = sc.sim.n_control * sc.sim.substeps
     model = build_model(sc).model
-    bare, loop, whole = [], [], []
+    bare, replay, loop, whole = [], [], [], []
+    split = sc.plant.gear_ratio * sc.plant.motors.count
     for _ in range(args.repeat):
         bare.append(bare_steps(model, nstep))
         t0 = time.perf_counter()
         res = run_scenario(sc)
         whole.append(time.perf_counter() - t0)
         loop.append(res.metrics["wall_time_s"])
+        replay.append(replay_steps(model, res.traces["u"] / split, sc.sim.substeps))
+    sweep = {}
+    if args.sweep_n > 0:
+        base = [f"controller.kind={args.sweep_kind}", f"sim.duration={args.sweep_duration}"]
+        a0 = sc.plant.friction.coulomb
+        scs = [load_scenario("paper_simulation", base + [f"controller.observer.coulomb={float(f * a0)!r}"])
+               for f in np.linspace(0.6, 1.4, args.sweep_n)]
+        t0 = time.perf_counter()
+        models = [build_model(x).model for x in scs]
+        build_s = time.perf_counter() - t0
+        nsteps = scs[0].sim.n_control * scs[0].sim.substeps
+        sb, sr, sl = [], [], []
+        for _ in range(args.repeat):
+            b = mjbatch.Batch(models[0], nsim=len(models))
+            b.set_models(models)
+            t0 = time.perf_counter()
+            for _ in range(nsteps):
+                b.step()
+            sb.append(time.perf_counter() - t0)
+            timing: dict = {}
+            results = run_batch(scs, timing=timing)
+            sl.append(timing["loop_s"])
+            per_motor = np.stack([r.traces["u"] for r in results], axis=1) / split
+            sr.append(replay_batch(models, per_motor, scs[0].sim.substeps))
+        sweep = {
+            "sweep_variants": len(scs),
+            "sweep_controller": args.sweep_kind,
+            "sweep_bare_wall_s": min(sr),
+            "sweep_bare_at_rest_wall_s": min(sb),
+            "sweep_loop_wall_s": min(sl),
+            "sweep_build_s": build_s,
+            "sweep_vs_bare": min(sl) / min(sr),
+            "sweep_vs_bare_at_rest": min(sl) / min(sb),
+            "sweep_sim_s_per_wall_s": len(scs) * args.sweep_duration / min(sl),
+            "bare_batch_sim_s_per_wall_s": len(scs) * args.sweep_duration / min(sr),
+        }
     out = {
         "scenario": sc.name,
         "controller": sc.controller.kind,
         "physics_steps": nstep,
-        "bare_wall_s": min(bare),
+        "bare_wall_s": min(replay),
+        "bare_at_rest_wall_s": min(bare),
         "run_loop_wall_s": min(loop),
         "paper_run_wall_s": min(whole),
-        "single_vs_bare": min(loop) / min(bare),
+        "single_vs_bare": min(loop) / min(replay),
+        "single_vs_bare_at_rest": min(loop) / min(bare),
         "single_sim_s_per_wall_s": sc.sim.duration / min(loop),
-        "bare_sim_s_per_wall_s": sc.sim.duration / min(bare),
+        "bare_sim_s_per_wall_s": sc.sim.duration / min(replay),
+        **sweep,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, mujoco {mujoco.__version__}",
     }
     if args.json:

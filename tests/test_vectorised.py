@@ -258,7 +258,7 @@ def test_stribeck_passive_and_tustin_friction_arrays_match_floats() -> None:
     for v in xs:
         a = v if v >= 0.0 else -v
         f = 1.5 * (1.0 - float(np.exp(-10.0 * a)))
-        want = f if v > 0.0 else (-f if v < 0.0 else 0.0)
+        want = math.copysign(f, v)   # f = 0 at v = +-0: the zero keeps v's sign (no physical effect)
         assert _bits(laws.stribeck_passive(v, 1.5, 10.0)) == _bits(want)
 
 
