@@ -25,7 +25,9 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import os
 import time as _time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
@@ -39,7 +41,7 @@ from .metrics import estimation_metrics, tracking_metrics
 from .model import build_model
 from .reference import reference_arrays
 from .scenario import Scenario
-from .sensors import SensorBank
+from .sensors import Measurement, SensorBank
 
 #: traces kept per simulation (what tracking_metrics and estimation_metrics read)
 METRIC_TRACES = ("time", "error", "u_command", "u", "friction_true", "torque_transmitted", "delta_theta",
@@ -60,17 +62,33 @@ class BatchRunResult:
 
 
 def group_key(sc: Scenario) -> tuple:
-    """Scenarios with equal keys can share one Batch (same sizes, time base and controller class)."""
+    """Scenarios with equal keys can share one Batch (same model sizes and time base). Within a
+    Batch, the simulations of each controller kind form one vectorised controller."""
     s = sc.sim
-    return (sc.plant.motors.count, s.timestep, s.control_period, s.n_control, s.integrator, sc.controller.kind)
+    return (sc.plant.motors.count, s.timestep, s.control_period, s.n_control, s.integrator)
+
+
+class _Sub:
+    """The simulations of one controller kind inside a Batch: indices, stacked law, sub-measurement."""
+
+    __slots__ = ("idx", "law", "meas", "whole")
+
+    def __init__(self, idx: np.ndarray, law: Any, meas: Any, whole: bool) -> None:
+        self.idx, self.law, self.meas, self.whole = idx, law, meas, whole
+
+
+_MEAS_FIELDS = ("time", "theta_load", "theta_motor", "omega_load", "omega_motor", "theta_ref", "omega_ref",
+                "alpha_ref", "u_last")
 
 
 def run_batch(scenarios: Sequence[Scenario], nthread: int | None = None,
               progress: Callable[[int, int], None] | None = None, max_batch: int = 256,
-              timing: dict[str, float] | None = None) -> list[BatchRunResult]:
+              timing: dict[str, float] | None = None, inputs: dict[str, Any] | None = None) -> list[BatchRunResult]:
     """Run every scenario; results in input order. Groups by :func:`group_key`, ``max_batch`` sims per Batch.
 
     ``timing``, if given, receives ``build_s`` (model builds) and ``loop_s`` (the stepping loops) [s].
+    ``inputs``, if given (benchmarks: one group only), receives the applied ``ctrl`` (n_control x nsim
+    x nu) and ``qfrc_applied`` (n_control x substeps x nsim x nv) so the physics can be replayed bare.
     """
     timing = timing if timing is not None else {}
     timing.setdefault("build_s", 0.0)
@@ -82,16 +100,47 @@ def run_batch(scenarios: Sequence[Scenario], nthread: int | None = None,
     chunks = [idx[j:j + max_batch] for idx in groups.values() for j in range(0, len(idx), max_batch)]
     total = sum(scenarios[c[0]].sim.n_control for c in chunks)
     done = 0
+    lanes = max(1, nthread if nthread is not None else (os.cpu_count() or 1))
     for chunk in chunks:
         def prog(k: int, n: int, _base: int = done) -> None:
             if progress is not None:
                 progress(_base + k, total)
-        res = _run_group([scenarios[i] for i in chunk], nthread, prog, timing)
+        if inputs is not None or lanes == 1 or len(chunk) < 2:
+            res = _run_group([scenarios[i] for i in chunk], nthread, prog, timing, inputs)
+        else:
+            res = _run_lanes([scenarios[i] for i in chunk], min(lanes, len(chunk)), prog, timing)
         for i, r in zip(chunk, res):
             out[i] = r
         done += scenarios[chunk[0]].sim.n_control
     if progress is not None:
         progress(total, total)
+    return [r for r in out if r is not None]
+
+
+def _run_lanes(scs: list[Scenario], lanes: int, progress: Callable[[int, int], None],
+               timing: dict[str, float]) -> list[BatchRunResult]:
+    """Split a group into ``lanes`` single-threaded Batches run by as many Python threads.
+
+    ``Batch.step`` releases the GIL, so one lane's physics runs while another lane's Python (sensors,
+    laws, bookkeeping) runs: the per-step Python is hidden behind the physics instead of adding to
+    it. With one multi-threaded Batch the pool's threads idle during the Python part. Each
+    simulation's computation is unchanged, so the results are the same bits.
+    """
+    parts = [list(range(i, len(scs), lanes)) for i in range(lanes)]
+    timings = [{"build_s": 0.0, "loop_s": 0.0} for _ in parts]
+    t0 = _time.perf_counter()
+    with ThreadPoolExecutor(max_workers=lanes) as pool:
+        futs = [pool.submit(_run_group, [scs[i] for i in part], 1, progress if li == 0 else (lambda k, n: None),
+                            timings[li]) for li, part in enumerate(parts)]
+        results = [f.result() for f in futs]
+    wall = _time.perf_counter() - t0
+    build = sum(t["build_s"] for t in timings)
+    timing["build_s"] += build
+    timing["loop_s"] += wall - build   # builds are Python (serialised by the GIL) and overlap little
+    out: list[BatchRunResult | None] = [None] * len(scs)
+    for part, res in zip(parts, results):
+        for i, r in zip(part, res):
+            out[i] = r
     return [r for r in out if r is not None]
 
 
@@ -109,7 +158,7 @@ def _stack_sensors(banks: list[SensorBank]) -> SensorBank:
 
 
 def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int, int], None],
-               timing: dict[str, float]) -> list[BatchRunResult]:
+               timing: dict[str, float], inputs: dict[str, Any] | None = None) -> list[BatchRunResult]:
     nsim = len(scs)
     t_build = _time.perf_counter()
     sc0 = scs[0]
@@ -135,7 +184,14 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
     om_ref = np.stack([r[1] for r in refs], axis=1)
     al_ref = np.stack([r[2] for r in refs], axis=1)
     sensors = _stack_sensors([SensorBank(sc.sensors, sc.plant.gear_ratio, T, n, sc.sim.seed) for sc in scs])
-    ctrl_law = stack([make_controller(sc) for sc in scs])
+    kinds: dict[str, list[int]] = {}
+    for j, sc in enumerate(scs):
+        kinds.setdefault(sc.controller.kind, []).append(j)
+    subs = [_Sub(np.array(ix), stack([make_controller(scs[j]) for j in ix]), Measurement(), len(ix) == nsim)
+            for ix in kinds.values()]
+    u_cmd = np.zeros(nsim)
+    f_hat = np.zeros(nsim)
+    w_hat = np.zeros(nsim)
     gear = np.array([sc.plant.gear_ratio for sc in scs])
     split = gear * np.array([float(sc.plant.motors.count) for sc in scs])
     s1 = np.array([sc.plant.friction.stiction for sc in scs])
@@ -149,6 +205,9 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
     zero_w = b.warning[..., 1].sum(axis=1)
     zero_total = int(zero_w.sum())
     all_motors = motor_ids.tolist() == list(range(m0.nu))
+    if inputs is not None:
+        inputs["ctrl"] = rec_ctrl = np.zeros((n, nsim, m0.nu))
+        inputs["qfrc_applied"] = rec_qfa = np.zeros((n, substeps, nsim, m0.nv))
     wall0 = _time.perf_counter()
     for k in range(n):
         t = k * T
@@ -161,7 +220,19 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
         meas.omega_ref = om_ref[k]
         meas.alpha_ref = al_ref[k]
         meas.u_last = u_last
-        u_cmd = ctrl_law.update(meas)
+        meas.time = np.full(nsim, t)
+        for sub in subs:
+            if sub.whole:
+                u_cmd = sub.law.update(meas)
+                f_hat, _, _, w_hat = sub.law.signal_values()   # SIGNAL_NAMES order
+            else:
+                sm, ix = sub.meas, sub.idx
+                for name in _MEAS_FIELDS:
+                    setattr(sm, name, getattr(meas, name)[ix])
+                u_cmd[ix] = sub.law.update(sm)
+                fh, _, _, wh = sub.law.signal_values()
+                f_hat[ix] = fh
+                w_hat[ix] = wh
         if all_motors:
             ctrl[:] = (u_cmd / split)[:, None]
         else:
@@ -169,6 +240,9 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
         ids = None if alive.all() else np.flatnonzero(alive)
         for i in range(substeps):
             qfa[:, ir] = stribeck_passive(qvel[:, ir], s1, beta)
+            if inputs is not None:
+                rec_qfa[k, i] = qfa
+                rec_ctrl[k] = ctrl
             if ids is None:
                 b.step()
             else:
@@ -177,7 +251,6 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
                 f_true = -(qfc[:, ir] + qfd[:, ir] + qfa[:, ir])
                 c_true = -qfc[:, isl]
                 u_app = qfact[:, ir].copy()
-        f_hat, _, _, w_hat = ctrl_law.signal_values()   # SIGNAL_NAMES order: friction_hat, mu_hat, j_hat, w_hat
         u_last = u_cmd
         wcounts = b.warning[..., 1]
         if int(wcounts.sum()) != zero_total:   # some simulation raised a warning this step
@@ -199,6 +272,8 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
         row["delta_theta"][k] = dth
         row["friction_hat"][k] = f_hat
         row["w_hat"][k] = w_hat
+        if not subs[0].whole:
+            u_cmd = u_cmd.copy()    # the next step's u_last must not alias the array written in place
         if k % 500 == 0:
             progress(k, n)
         if not alive.any():

@@ -16,7 +16,7 @@ this namespace:
 ``where2(cond, a1, b1, a2, b2)``
     ``(where(cond, a1, b1), where(cond, a2, b2))`` in one call (two state variables switched together).
 ``sign(x)``
-    1.0, -1.0, or 0.0 for 0, -0.0 and NaN (``numpy.sign`` would give -0.0 and NaN).
+    1.0, -1.0, +0.0 for +-0.0, NaN for NaN: ``numpy.sign`` (one ufunc) and its float twin.
 ``sign_or(x, default)``
     1.0 / -1.0 for x > 0 / x < 0, else ``default`` (x = 0 or NaN).
 ``clip(x, lo, hi)``
@@ -93,7 +93,8 @@ def _f_where2(cond: Any, a1: Any, b1: Any, a2: Any, b2: Any) -> tuple[Any, Any]:
 
 
 def _f_sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+    # numpy.sign's values: +0.0 for +-0.0, NaN for NaN
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else (0.0 if x == 0.0 else x))
 
 
 def _f_sign_or(x: float, default: float) -> float:
@@ -140,10 +141,6 @@ def _a_where2(cond: Any, a1: Any, b1: Any, a2: Any, b2: Any) -> tuple[np.ndarray
     return np.where(cond, a1, b1), np.where(cond, a2, b2)
 
 
-def _a_sign(x: np.ndarray) -> np.ndarray:
-    # bool -> 1.0 / 0.0 exactly; 1.0 - False = 1.0, 0.0 - True = -1.0, 0.0 - False = +0.0
-    return (x > 0.0) * 1.0 - (x < 0.0)
-
 
 def _a_sign_or(x: np.ndarray, default: Any) -> np.ndarray:
     return np.where(x > 0.0, 1.0, np.where(x < 0.0, -1.0, default))
@@ -153,7 +150,7 @@ def _a_clip(x: np.ndarray, lo: Any, hi: Any) -> np.ndarray:
     return np.where(x > hi, hi, np.where(x < lo, lo, x))
 
 
-ARRAY = Ops("ARRAY", where=_a_where, where2=_a_where2, sign=_a_sign, sign_or=_a_sign_or, clip=_a_clip,
+ARRAY = Ops("ARRAY", where=_a_where, where2=_a_where2, sign=np.sign, sign_or=_a_sign_or, clip=_a_clip,
             exp=np.exp, tanh=np.tanh, floor=np.floor, copysign=np.copysign)
 
 

@@ -241,6 +241,10 @@ def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
                 y = [results[i].get(met, float("nan")) for i in idx]
                 order = np.argsort(x)
                 ax.plot(np.array(x)[order], np.array(y, dtype=float)[order], "o-" if numeric else "o", label=g, ms=4)
+            ys = np.array([results[i].get(met, float("nan")) for i in range(len(results))], dtype=float)
+            ys = ys[np.isfinite(ys)]
+            if ys.size and ys.min() > 0 and ys.max() / ys.min() > 20:
+                ax.set_yscale("log")   # e.g. pd vs compensators: decades apart
             if not numeric:
                 ax.set_xticks(range(len(cats)), cats, rotation=20)
             ax.set_xlabel(key)

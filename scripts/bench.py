@@ -3,15 +3,17 @@
 
 single_vs_bare   wall time of the paper scenario run's loop (``run_scenario``: sensors, controller,
                  recorder, physics) / a bare ``mj_step`` loop over the same compiled model and
-                 number of physics steps, replaying the run's motor controls (same motion, so the
-                 same solver work; ``single_vs_bare_at_rest`` is against a loop from rest with zero
-                 controls, where the solver has almost nothing to do). Best of ``--repeat``.
+                 number of physics steps, writing the run's recorded inputs (motor ctrl and the
+                 Stribeck qfrc_applied) before each step: the same trajectory, so the same solver
+                 work (``single_vs_bare_at_rest``: a loop from rest with zero inputs, where the
+                 solver has almost nothing to do). Best of ``--repeat``.
 paper_run_wall_s wall time of the whole paper run, model build included.
 sweep_vs_bare    wall time of a ``--sweep-n``-variant sweep of the paper scenario on mujoco.batch
                  (variants: observer alpha0 from 60 % to 140 % of the plant's, controller
                  ``--sweep-kind``), loop only / bare ``Batch.step`` of the same per-variant models
-                 for the same number of physics steps replaying each variant's motor controls
-                 (``sweep_vs_bare_at_rest``: from rest, zero controls). ``sweep_build_s`` beside it.
+                 for the same number of physics steps with each variant's recorded inputs written
+                 before each step (``sweep_vs_bare_at_rest``: from rest, zero inputs).
+                 ``sweep_build_s`` (model builds and K calibration) is reported beside it.
 
 Usage: python scripts/bench.py [--json] [--repeat 3] [--kind pd] [--sweep-n 64] [--sweep-kind paper_smooth]
 """
@@ -29,7 +31,9 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from actuator_bench.batch import run_batch
+from actuator_bench.laws import stribeck_passive
 from actuator_bench.model import build_model
+from actuator_bench.plant import Plant
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import load_scenario
 
@@ -43,29 +47,49 @@ def bare_steps(model: mujoco.MjModel, nstep: int) -> float:
     return time.perf_counter() - t0
 
 
-def replay_steps(model: mujoco.MjModel, per_motor: np.ndarray, substeps: int) -> float:
-    """mj_step loop replaying the run's motor controls (one write per control period): the same
-    motion, so the same constraint-solver work, with none of the bench's Python."""
+class RecordingPlant(Plant):
+    """The run's plant, also keeping every physics step's inputs (ctrl, qfrc_applied) for a replay."""
+
+    def __init__(self, built, sc):
+        super().__init__(built, sc)
+        self.inputs: list[tuple[float, ...]] = []
+
+    def advance(self) -> None:
+        ir, d = self.ir, self.d
+        for i in range(self.substeps):
+            stri = stribeck_passive(d.qvel.item(ir), self.stiction, self.stribeck)
+            d.qfrc_applied[ir] = stri
+            self.inputs.append((d.ctrl.item(0), stri))
+            mujoco.mj_step(self.m, d)
+            if i == 0:
+                self.friction_true = -(d.qfrc_constraint.item(ir) + d.qfrc_damper.item(ir) + stri)
+                self.torque_transmitted = -d.qfrc_constraint.item(self.isl)
+                self.u_applied = d.qfrc_actuator.item(ir)
+
+
+def replay_steps(model: mujoco.MjModel, inputs: list[tuple[float, float]], ir: int) -> float:
+    """mj_step loop over the same model and number of steps with the run's inputs (ctrl,
+    qfrc_applied) written before each step: the same trajectory, none of the bench's Python."""
     data = mujoco.MjData(model)
-    ctrl = data.ctrl
-    seq = per_motor.tolist()
+    ctrl, qfa = data.ctrl, data.qfrc_applied
     t0 = time.perf_counter()
-    for c in seq:
+    for c, f in inputs:
         ctrl.fill(c)
-        for _ in range(substeps):
-            mujoco.mj_step(model, data)
+        qfa[ir] = f
+        mujoco.mj_step(model, data)
     return time.perf_counter() - t0
 
 
-def replay_batch(models: list, per_motor: np.ndarray, substeps: int) -> float:
-    """Batch.step loop replaying every variant's motor controls (per_motor: n_control x nsim)."""
+def replay_batch(models: list, inputs: dict, substeps: int) -> float:
+    """Batch.step loop with every variant's recorded ctrl and qfrc_applied: the same trajectories."""
     b = mjbatch.Batch(models[0], nsim=len(models))
     b.set_models(models)
-    ctrl = b.bind("ctrl")
+    ctrl, qfa = b.bind("ctrl"), b.bind("qfrc_applied")
     t0 = time.perf_counter()
-    for row in per_motor:
-        ctrl[:, :] = row[:, None]
-        for _ in range(substeps):
+    for c, f in zip(inputs["ctrl"], inputs["qfrc_applied"]):
+        ctrl[:, :] = c
+        for i in range(substeps):
+            qfa[:, :] = f[i]
             b.step()
     return time.perf_counter() - t0
 
@@ -84,14 +108,15 @@ def main() -> None:
     nstep = sc.sim.n_control * sc.sim.substeps
     model = build_model(sc).model
     bare, replay, loop, whole = [], [], [], []
-    split = sc.plant.gear_ratio * sc.plant.motors.count
     for _ in range(args.repeat):
         bare.append(bare_steps(model, nstep))
         t0 = time.perf_counter()
         res = run_scenario(sc)
         whole.append(time.perf_counter() - t0)
         loop.append(res.metrics["wall_time_s"])
-        replay.append(replay_steps(model, res.traces["u"] / split, sc.sim.substeps))
+        holder: list[RecordingPlant] = []
+        run_scenario(sc, plant_factory=lambda b, s: holder.append(RecordingPlant(b, s)) or holder[-1])
+        replay.append(replay_steps(model, holder[0].inputs, holder[0].ir))
     sweep = {}
     if args.sweep_n > 0:
         base = [f"controller.kind={args.sweep_kind}", f"sim.duration={args.sweep_duration}"]
@@ -111,10 +136,11 @@ def main() -> None:
                 b.step()
             sb.append(time.perf_counter() - t0)
             timing: dict = {}
-            results = run_batch(scs, timing=timing)
+            run_batch(scs, timing=timing)
             sl.append(timing["loop_s"])
-            per_motor = np.stack([r.traces["u"] for r in results], axis=1) / split
-            sr.append(replay_batch(models, per_motor, scs[0].sim.substeps))
+            inputs: dict = {}
+            run_batch(scs, inputs=inputs)
+            sr.append(replay_batch(models, inputs, scs[0].sim.substeps))
         sweep = {
             "sweep_variants": len(scs),
             "sweep_controller": args.sweep_kind,

@@ -311,7 +311,8 @@ def test_ops_namespaces_agree() -> None:
     f = x[np.isfinite(x) & (np.abs(x) < 1e15)]
     # floor: same values (math.floor gives the int 0 where numpy gives -0.0: equal in arithmetic)
     assert np.array_equal(ARRAY.floor(f), [float(FLOAT.floor(v)) for v in f.tolist()])
-    assert ARRAY.sign(np.array([-0.0, 0.0, math.nan])).tolist() == [0.0, 0.0, 0.0]
+    out = ARRAY.sign(np.array([-0.0, 0.0, math.nan]))
+    assert out[:2].tolist() == [0.0, 0.0] and math.isnan(out[2]) and math.isnan(FLOAT.sign(math.nan))
     assert _bits(ARRAY.sign(np.array([-0.0]))).tolist() == _bits([0.0]).tolist()
     assert ARRAY.exp(np.zeros((2, 3))).shape == (2, 3)
 

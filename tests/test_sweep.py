@@ -1,0 +1,127 @@
+"""Sweeps on mujoco.batch: same metrics as single runs (bit-identical), CSV contract, divergence per
+row, random draws, and the Dask executor on a local two-worker cluster."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from actuator_bench.batch import DETERMINISTIC_METRICS, run_batch
+from actuator_bench.runner import run_scenario
+from actuator_bench.scenario import load_scenario
+from actuator_bench.sweep import parse_sweep, run_sweep
+
+
+def _same(a: float, b: float) -> bool:
+    return a == b or (a != a and b != b)
+
+
+def test_every_sweep_variant_gives_the_metrics_of_run_alone_bit_for_bit():
+    # mixed groups: several controller kinds, plant and observer mismatch, noisy quantised encoders
+    variants = [
+        ("paper_simulation", ["controller.kind=pd", "plant.friction.coulomb=6.5"]),
+        ("paper_simulation", ["controller.kind=paper_smooth", "controller.observer.coulomb=5.0"]),
+        ("paper_simulation", ["controller.kind=paper_smooth", "plant.backlash.half_width=0.02", "controller.observer.rho=300"]),
+        ("paper_simulation", ["controller.kind=paper", "plant.load_inertia=8.0"]),
+        ("paper_experiment", ["controller.kind=coulomb_ff", "sim.seed=3"]),
+        ("paper_experiment", ["controller.kind=pid", "metrics.settle=0.5"]),
+    ]
+    scs = [load_scenario(src, ov + ["sim.duration=3.0"] + ([] if "metrics.settle=0.5" in ov else ["metrics.settle=0"]))
+           for src, ov in variants]
+    batch = run_batch(scs)
+    for sc, res in zip(scs, batch):
+        alone = run_scenario(sc).metrics
+        for k in DETERMINISTIC_METRICS:
+            assert _same(alone[k], res.metrics[k]), (sc.controller.kind, k, alone[k], res.metrics[k])
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "actuator_bench", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=600)
+
+
+def _rows(path):
+    with path.open() as fh:
+        return list(csv.reader(fh))
+
+
+def test_sweep_csv_has_a_column_per_key_as_given_then_metrics_then_status(tmp_path):
+    r = cli("sweep", "paper_simulation", "--grid", "controller.kind=pd,coulomb_ff",
+            "--grid", "plant.friction.coulomb=6.0,9.0", "--set", "sim.duration=1.0", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    rows = _rows(tmp_path / "sweep.csv")
+    assert rows[0] == ["controller.kind", "plant.friction.coulomb", *DETERMINISTIC_METRICS, "status"]
+    assert len(rows) == 5 and all(row[-1] == "ok" for row in rows[1:])
+    assert {(row[0], row[1]) for row in rows[1:]} == {("pd", "6.0"), ("pd", "9.0"), ("coulomb_ff", "6.0"), ("coulomb_ff", "9.0")}
+    png = (tmp_path / "sweep.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    # each row equals `run` of that variant alone
+    one = run_scenario(load_scenario("paper_simulation", ["sim.duration=1.0", "controller.kind=coulomb_ff",
+                                                          "plant.friction.coulomb=9.0"])).metrics
+    row = next(r_ for r_ in rows[1:] if r_[0] == "coulomb_ff" and r_[1] == "9.0")
+    assert float(row[2]) == one["rms_error"]
+
+
+def test_a_diverging_variant_is_reported_in_its_row_not_fatal(tmp_path):
+    r = cli("sweep", "paper_simulation", "--grid", "controller.kp=10,1e9", "--set", "plant.motors.torque_limit=1e12",
+            "--set", "sim.duration=0.5", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    rows = _rows(tmp_path / "sweep.csv")
+    status = {row[0]: row[-1] for row in rows[1:]}
+    assert status["10"] == "ok" and status["1000000000.0"] == "diverged"
+    steps = {row[0]: int(row[rows[0].index("control_steps")]) for row in rows[1:]}
+    assert steps["10"] == 500 and 0 < steps["1000000000.0"] < 500
+
+
+def test_random_draws_are_seeded_and_invalid_draws_are_reported_per_row():
+    a = parse_sweep([], ["plant.load_inertia=normal(1, 5)"], n=8, seed=4)
+    b = parse_sweep([], ["plant.load_inertia=normal(1, 5)"], n=8, seed=4)
+    c = parse_sweep([], ["plant.load_inertia=normal(1, 5)"], n=8, seed=5)
+    assert a.values == b.values and a.values != c.values
+    res = run_sweep("paper_simulation", ["sim.duration=0.2"], a)
+    for vals, m in zip(a.values, res):
+        assert (m["status"] == "ok") == (vals[0] > 0)
+        if vals[0] <= 0:
+            assert m["status"].startswith("invalid: plant.load_inertia")
+
+
+@pytest.mark.parametrize("args", [["--grid", "controller.kp=-1,2"], ["--grid", "nokey=1,2"], ["--random", "sim.seed=poisson(3)", "--n", "2"],
+                                  ["--random", "plant.load_inertia=uniform(2,1)", "--n", "2"], ["--grid", "controller.kp="], []])
+def test_bad_sweep_input_exits_2_with_one_line(args, tmp_path):
+    r = cli("sweep", "paper_simulation", *args, "--out", str(tmp_path))
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_dask_executor_on_a_local_two_worker_cluster_gives_the_same_csv(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec_args = ["--grid", "controller.kind=pd,paper_smooth", "--grid", "controller.observer.coulomb=5.0,8.0,11.0",
+                 "--set", "sim.duration=0.5"]
+    r = cli("sweep", "paper_simulation", *spec_args, "--out", str(tmp_path / "local"))
+    assert r.returncode == 0, r.stderr
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", processes=True,
+                                  dashboard_address=None) as cluster:
+        r = cli("sweep", "paper_simulation", *spec_args, "--executor", "dask", "--scheduler", cluster.scheduler_address,
+                "--chunk", "2", "--out", str(tmp_path / "dask"))
+        assert r.returncode == 0, r.stderr
+        assert len(cluster.workers) == 2
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+    assert (tmp_path / "local" / "sweep.csv").read_text() == (tmp_path / "dask" / "sweep.csv").read_text()
+
+
+def test_dask_executor_with_no_scheduler_listening_fails_cleanly(tmp_path):
+    pytest.importorskip("distributed")
+    import socket
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    r = cli("sweep", "paper_simulation", "--grid", "controller.kp=5,10", "--set", "sim.duration=0.2",
+            "--executor", "dask", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path))
+    assert r.returncode == 2 and "scheduler" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
