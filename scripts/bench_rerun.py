@@ -1,11 +1,13 @@
 #!/usr/bin/env python
 """Wall-time cost of the rerun sink: ``run --rerun save`` against ``run --rerun off``, in one process.
 
-Each repeat simulates the scenario (default: the built-in ``paper_simulation``) once without a sink
-and once with a :class:`~actuator_bench.sinks.rerun_sink.RerunSink` in ``save`` mode, interleaved
-so that a load change on the machine hits both alike, and writes the run directory each time (as
-``actuator-bench run`` does). A warm-up pair runs first (imports, first rerun stream). The ratio is
-min(save) / min(off); the target is <= 1.10.
+The scenario (default: the built-in ``paper_simulation``) is simulated ``repeat`` times without a
+sink, then ``repeat`` times with a :class:`~actuator_bench.sinks.rerun_sink.RerunSink` in ``save``
+mode (each timed run includes the recording's blocking flush), writing the run directory each time
+as ``actuator-bench run`` does; a warm-up of each kind runs first. The `off` runs come first and the
+`save` runs are spaced by an untimed pause, because rerun's SDK keeps threads busy after a flush
+and, interleaved, they slow the next `off` run (measured: 0.49 s -> 0.8 s), which hides the cost.
+The ratio is min(save) / min(off); the target is <= 1.10.
 
 Usage::
 
@@ -38,18 +40,23 @@ def _one(sc, out: Path, save: bool, sink_kwargs: dict | None = None) -> tuple[fl
 
 
 def bench(scenario: str = "paper_simulation", overrides: list[str] | None = None, repeat: int = 3,
-          sink_kwargs: dict | None = None) -> dict:
-    """Time ``repeat`` interleaved off/save runs; ``sink_kwargs`` go to :class:`RerunSink`."""
+          sink_kwargs: dict | None = None, settle_s: float = 2.0) -> dict:
+    """Time ``repeat`` off runs, then ``repeat`` save runs (each includes the recording's flush);
+    ``sink_kwargs`` go to :class:`RerunSink`."""
     sc = load_scenario(scenario, overrides or [])
     off: list[float] = []
     save: list[float] = []
     in_sink: list[float] = []
     with tempfile.TemporaryDirectory(prefix="bench_rerun_") as tmp:
         root = Path(tmp)
+        # every `off` run first: rerun's SDK keeps worker threads busy for a while after a recording
+        # is flushed, and on 2 cores they would slow an interleaved `off` run down and hide the cost
         _one(sc, root / "warm_off", False)
-        _one(sc, root / "warm_save", True, sink_kwargs)
         for i in range(repeat):
             off.append(_one(sc, root / f"off{i}", False)[0])
+        _one(sc, root / "warm_save", True, sink_kwargs)
+        for i in range(repeat):
+            time.sleep(settle_s)   # let the previous recording's background work end (not timed)
             w, s = _one(sc, root / f"save{i}", True, sink_kwargs)
             save.append(w)
             in_sink.append(s)
