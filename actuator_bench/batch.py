@@ -24,7 +24,6 @@ Example
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time as _time
 from concurrent.futures import ThreadPoolExecutor
@@ -300,8 +299,3 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
 def _warning_text(w: np.ndarray) -> str:
     out = [f"{mujoco.mjtWarning(i).name} x{int(w[i, 1])}" for i in range(w.shape[0]) if w[i, 1]]
     return ", ".join(out)
-
-
-def replace_kind(sc: Scenario, kind: str) -> Scenario:
-    """``sc`` with another controller kind (helper for sweeps over controllers)."""
-    return dataclasses.replace(sc, controller=dataclasses.replace(sc.controller, kind=kind))

@@ -24,7 +24,6 @@ Example
 
 from __future__ import annotations
 
-import math
 
 import mujoco
 import numpy as np
@@ -103,11 +102,6 @@ class Plant:
         mujoco.mj_step(self.m, self.d)
 
     # ---------------------------------------------------------------- truth
-    def state(self) -> tuple[float, float, float, float]:
-        """(theta_reducer, omega_reducer, delta_theta, delta_omega) [rad, rad/s]."""
-        q, v = self._qpos, self._qvel
-        return q[self.qr], v[self.ir], q[self.qs], v[self.isl]
-
     def warnings(self) -> int:
         """Total count of MuJoCo warnings raised so far in this MjData."""
         return int(sum(w.number for w in self.d.warning))
@@ -119,8 +113,3 @@ class Plant:
             if w.number:
                 out.append(f"{mujoco.mjtWarning(i).name} x{w.number} (info {w.lastinfo})")
         return ", ".join(out)
-
-    def finite(self) -> bool:
-        """True while position and velocity are finite."""
-        q, v = self.d.qpos, self.d.qvel
-        return math.isfinite(q[0] + q[-1] + v[0] + v[-1] + q[self.qs] + v[self.isl])

@@ -55,8 +55,12 @@ def quantise(theta: float, counts_per_rev: int) -> float:
     """Encoder reading of angle ``theta`` [rad]: nearest whole count (0 counts = ideal)."""
     if counts_per_rev <= 0:
         return theta
-    q = 2.0 * math.pi / counts_per_rev
-    return q * math.floor(theta / q + 0.5)
+    return nearest_count(theta, 2.0 * math.pi / counts_per_rev)
+
+
+def nearest_count(theta, q):
+    """``theta`` rounded to the nearest multiple of the count ``q`` [rad] (floats or arrays)."""
+    return q * (np.floor if isinstance(theta, np.ndarray) else math.floor)(theta / q + 0.5)
 
 
 class _Channel:
@@ -100,9 +104,9 @@ class _Channel:
         if not self.has_q:
             y = theta
         elif self.batch:
-            y = np.where(self.cpr > 0, q * np.floor(theta / q + 0.5), theta)
+            y = np.where(self.cpr > 0, nearest_count(theta, q), theta)
         else:
-            y = q * math.floor(theta / q + 0.5)   # = quantise(theta, cpr)
+            y = nearest_count(theta, q)
         if self.first:
             self.first = False
             raw = 0.0 * y

@@ -7,7 +7,6 @@ import csv
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from actuator_bench.batch import DETERMINISTIC_METRICS, run_batch
