@@ -377,6 +377,11 @@ def _type_hints(cls: type) -> dict[str, Any]:
     return _HINTS[cls]
 
 
+#: stability bound of the backlash contact mode: omega_n * timestep (semi-implicit Euler diverges near 2;
+#: measured: 1.9 still runs but changes the result, 3.4 diverges)
+BACKLASH_OMEGA_DT_MAX = 1.5
+
+
 def _validate_cross(sc: Scenario) -> Scenario:
     """Checks that involve several keys; fills the controller defaults that follow the plant."""
     sim = sc.sim
@@ -386,6 +391,15 @@ def _validate_cross(sc: Scenario) -> Scenario:
                             f"a whole multiple (>= 1) of sim.timestep = {sim.timestep:g} s")
     if sim.duration < sim.control_period:
         raise ScenarioError("sim.duration", sim.duration, f"at least one control period ({sim.control_period:g} s)")
+    p = sc.plant
+    i_red = p.reducer_inertia + p.motors.count * p.motors.rotor_inertia * p.gear_ratio ** 2
+    i_eff = i_red * p.load_inertia / (i_red + p.load_inertia)   # the two inertias against each other
+    k_max = (BACKLASH_OMEGA_DT_MAX / sim.timestep) ** 2 * i_eff
+    if p.backlash.stiffness > k_max:
+        raise ScenarioError("plant.backlash.stiffness", p.backlash.stiffness,
+                            f"<= {k_max:.4g} N*m/rad for sim.timestep = {sim.timestep:g} s (the gear-contact mode "
+                            f"sqrt(K/I_eff), I_eff = {i_eff:.4g} kg*m^2, times the timestep must stay <= "
+                            f"{BACKLASH_OMEGA_DT_MAX:g}); lower sim.timestep for a stiffer mesh")
     if sc.metrics.settle >= sim.duration:
         raise ScenarioError("metrics.settle", sc.metrics.settle, f"less than sim.duration = {sim.duration:g} s")
     if sc.controller.kind not in _controller_kinds():

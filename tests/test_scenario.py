@@ -48,3 +48,13 @@ def test_bad_input_names_key_value_and_expectation(override, key):
 def test_a_section_that_is_not_a_mapping_is_refused():
     with pytest.raises(ScenarioError, match="plant"):
         scenario_from_dict({"plant": 3})
+
+
+def test_a_backlash_too_stiff_for_the_timestep_is_refused_with_the_bound():
+    # I_eff = 0.223*10.77/10.993 = 0.2185 kg*m^2; (1.5/5e-4)^2 * I_eff = 1.97e6 N*m/rad
+    with pytest.raises(ScenarioError) as ei:
+        load_scenario("paper_simulation", ["plant.backlash.stiffness=1e7"])
+    assert ei.value.key == "plant.backlash.stiffness" and "1.966e+06" in str(ei.value)
+    # the same mesh is fine with a timestep 5x smaller
+    sc = load_scenario("paper_simulation", ["plant.backlash.stiffness=1e7", "sim.timestep=0.0001"])
+    assert sc.plant.backlash.stiffness == 1e7
