@@ -35,9 +35,10 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from .controllers import make_controller, stack
-from .laws import stribeck_passive
-from .metrics import estimation_metrics, tracking_metrics
+from .laws import nonlinear_transmitted_torque, stribeck_passive
+from .metrics import run_metrics
 from .model import build_model
+from .plant import applied_friction
 from .reference import reference_arrays
 from .scenario import Scenario
 from .sensors import Measurement, SensorBank
@@ -247,7 +248,7 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
             else:
                 b.step(ids)
             if i == 0:
-                f_true = -(qfc[:, ir] + qfd[:, ir] + qfa[:, ir])
+                f_true = applied_friction(qfc[:, ir], qfd[:, ir], qfa[:, ir])
                 c_true = -qfc[:, isl]
                 u_app = qfact[:, ir].copy()
         u_last = u_cmd
@@ -283,15 +284,12 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
     for j, sc in enumerate(scs):
         kk = int(stop_step[j])
         tr = {c: np.ascontiguousarray(rec[c][:kk, j]) for c in METRIC_TRACES}
-        tr["w_true"] = tr["torque_transmitted"] - sc.plant.backlash.stiffness * tr["delta_theta"]
-        metrics: dict[str, Any] = {}
-        if kk:
-            metrics.update(tracking_metrics(tr, sc.metrics.settle, sc.plant.torque_limit_output))
-            metrics.update(estimation_metrics(tr, sc.metrics.settle))
-        metrics.update({"steps": kk * substeps, "control_steps": kk, "sim_time_s": kk * T,
-                        "wall_time_s": wall / nsim, "status": "ok" if j not in reasons else "diverged"})
-        if j in reasons:
-            metrics.update({"diverged_at_time": kk * T, "diverged_at_step": kk, "diverged_reason": reasons[j]})
+        tr["w_true"] = nonlinear_transmitted_torque(tr["torque_transmitted"], tr["delta_theta"],
+                                                    sc.plant.backlash.stiffness)
+        metrics: dict[str, Any] = run_metrics(
+            tr, sc.metrics.settle, sc.plant.torque_limit_output, kk, substeps, T,
+            (kk * T, kk, reasons[j]) if j in reasons else None)
+        metrics["wall_time_s"] = wall / nsim
         results.append(BatchRunResult(sc, metrics, tr))
     return results
 

@@ -74,6 +74,15 @@ def dead_zone_torque(delta_theta: Num, stiffness: float, half_width: float) -> N
     return stiffness * op.where(excess > 0.0, excess, 0.0) * op.sign(delta_theta)
 
 
+def nonlinear_transmitted_torque(torque_transmitted: Num, delta_theta: Num, stiffness: float) -> Num:
+    """Eq (3) solved for w: w = C - K*dtheta [N*m] (C as the physics produced it, dtheta [rad]).
+
+    >>> nonlinear_transmitted_torque(10.0, 0.011, 1e4)   # outside the play: w = -K*j0 with j0 = 0.01
+    -100.0
+    """
+    return torque_transmitted - stiffness * delta_theta
+
+
 def transmitted_torque_split(delta_theta: Num, stiffness: float, half_width: float, gamma: float) -> tuple[Num, Num]:
     """Eq (3)-(4): C = C0 + w with C0 = K*dtheta and w = -K*j0*(1 - e^(-g*dtheta))/(1 + e^(-g*dtheta)).
 

@@ -49,3 +49,19 @@ def estimation_metrics(tr: Mapping[str, np.ndarray], settle: float) -> dict[str,
         else:
             out[name] = float("nan")
     return out
+
+
+def run_metrics(tr: Mapping[str, np.ndarray], settle: float, torque_limit: float, rows: int, substeps: int,
+                control_period: float, divergence: tuple[float, int, str] | None) -> dict:
+    """The metrics of one run (single or one simulation of a batch): scores of its ``rows`` samples,
+    step counts, simulated time [s] and status; ``divergence`` = (time [s], step, reason) or None."""
+    out: dict = {}
+    if rows:
+        out.update(tracking_metrics(tr, settle, torque_limit))
+        out.update(estimation_metrics(tr, settle))
+    out.update({"steps": rows * substeps, "control_steps": rows, "sim_time_s": rows * control_period,
+                "status": "ok" if divergence is None else "diverged"})
+    if divergence is not None:
+        out.update({"diverged_at_time": divergence[0], "diverged_at_step": divergence[1],
+                    "diverged_reason": divergence[2]})
+    return out

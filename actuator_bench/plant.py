@@ -25,12 +25,21 @@ Example
 from __future__ import annotations
 
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
 from .laws import stribeck_passive
 from .model import BuiltModel
 from .scenario import Scenario
+
+
+def applied_friction(constraint: Any, damper: Any, passive: Any) -> Any:
+    """F of eq (2) as the physics applied it [N*m]: the frictionloss constraint force, the joint damper
+    and the passive Stribeck term on the reducer dof, negated (positive when opposing positive motion).
+    Floats (one run) or arrays (a batch)."""
+    return -(constraint + damper + passive)
 
 
 class Plant:
@@ -89,7 +98,7 @@ class Plant:
         qfrc_applied[ir] = stri
         mujoco.mj_step(m, d)
         self.stribeck_torque = stri
-        self.friction_true = -(self._qfrc_constraint.item(ir) + self._qfrc_damper.item(ir) + stri)
+        self.friction_true = applied_friction(self._qfrc_constraint.item(ir), self._qfrc_damper.item(ir), stri)
         self.torque_transmitted = -self._qfrc_constraint.item(self.isl)
         self.u_applied = self._qfrc_actuator.item(ir)
         for _ in range(self.substeps - 1):

@@ -12,7 +12,6 @@ Example
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -59,7 +58,3 @@ class Recorder:
         """Recorded samples so far, one contiguous 1-D array per trace."""
         self.flush()
         return {c: np.ascontiguousarray(self.buf[: self.n, i]) for i, c in enumerate(self.columns)}
-
-    def save_npz(self, path: Path) -> None:
-        """Write ``traces.npz`` (uncompressed, so the bytes depend only on the values)."""
-        np.savez(path, **self.arrays())

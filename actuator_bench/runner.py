@@ -32,8 +32,9 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 
 from .controllers import make_controller
+from .laws import nonlinear_transmitted_torque
 from .errors import SimulationDiverged
-from .metrics import estimation_metrics, tracking_metrics
+from .metrics import run_metrics
 from .model import BuiltModel, build_model
 from .plant import Plant
 from .recorder import Recorder
@@ -92,7 +93,7 @@ def derive_traces(rec: dict[str, np.ndarray], time: np.ndarray, th_ref: np.ndarr
     for c in extra:
         out[c] = rec[c]
     # w of eq (3) as the physics produced it: the nonlinear part C - K*dtheta
-    out["w_true"] = rec["torque_transmitted"] - stiffness * rec["delta_theta"]
+    out["w_true"] = nonlinear_transmitted_torque(rec["torque_transmitted"], rec["delta_theta"], stiffness)
     return {c: np.ascontiguousarray(v) for c, v in out.items()}
 
 
@@ -207,22 +208,14 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
         sent = rec.n
     if progress is not None:
         progress(rec.n, n)
-    metrics: dict[str, Any] = {}
-    if rec.n:
-        metrics.update(tracking_metrics(traces, sc.metrics.settle, sc.plant.torque_limit_output))
-        metrics.update(estimation_metrics(traces, sc.metrics.settle))
+    metrics: dict[str, Any] = run_metrics(
+        traces, sc.metrics.settle, sc.plant.torque_limit_output, rec.n, sc.sim.substeps, T,
+        None if diverged is None else (diverged.time, diverged.step, diverged.reason))
     metrics.update({
-        "steps": rec.n * sc.sim.substeps,
-        "control_steps": rec.n,
-        "sim_time_s": rec.n * T,
         "wall_time_s": wall,
         "realtime_factor": (rec.n * T) / wall if wall > 0 else float("inf"),
         "backlash_stiffness_measured": built.backlash_stiffness_measured,
-        "status": "ok" if diverged is None else "diverged",
     })
-    if diverged is not None:
-        metrics.update({"diverged_at_time": diverged.time, "diverged_at_step": diverged.step,
-                        "diverged_reason": diverged.reason})
     for obs in observers:
         obs.finish(traces, metrics)
     return RunResult(sc, traces, metrics, diverged, built)

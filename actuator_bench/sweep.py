@@ -114,22 +114,32 @@ def parse_sweep(grid: Sequence[str], random: Sequence[str], n: int, seed: int) -
     return SweepSpec(keys, variants, values, tuple(k for k, *_ in rnd))
 
 
+def _base_raw(source: str, base_overrides: Sequence[str]) -> dict[str, Any]:
+    raw, _ = read_scenario_source(source)
+    for o in base_overrides:
+        apply_override(raw, o)
+    return raw
+
+
+def _variant(raw: dict[str, Any], overrides: Sequence[str]) -> Any:
+    """The validated scenario of one variant: the base mapping with its overrides applied."""
+    r = copy.deepcopy(raw)
+    for o in overrides:
+        apply_override(r, o)
+    return scenario_from_dict(r)
+
+
 def build_variants(source: str, base_overrides: Sequence[str], spec: SweepSpec) -> tuple[list[Any], list[str]]:
     """Validated scenarios of every variant, or ``None`` and a reason where a *random* draw is invalid.
 
     A grid value that is invalid is bad input (raised); a random draw outside a key's range makes
     only that row ``invalid``.
     """
-    raw, _ = read_scenario_source(source)
-    for o in base_overrides:
-        apply_override(raw, o)
+    raw = _base_raw(source, base_overrides)
     out, status = [], []
     for ov in spec.variants:
-        r = copy.deepcopy(raw)
-        for o in ov:
-            apply_override(r, o)
         try:
-            out.append(scenario_from_dict(r))
+            out.append(_variant(raw, ov))
             status.append("")
         except ScenarioError as exc:
             if exc.key in spec.random_keys:
@@ -143,15 +153,8 @@ def build_variants(source: str, base_overrides: Sequence[str], spec: SweepSpec) 
 def run_chunk(source: str, base_overrides: list[str], variants: list[list[str]],
               nthread: int | None = None) -> list[dict[str, Any]]:
     """Run a chunk of variants on one ``mujoco.batch`` (the unit of work of a Dask task)."""
-    raw, _ = read_scenario_source(source)
-    for o in base_overrides:
-        apply_override(raw, o)
-    scs = []
-    for ov in variants:
-        r = copy.deepcopy(raw)
-        for o in ov:
-            apply_override(r, o)
-        scs.append(scenario_from_dict(r))
+    raw = _base_raw(source, base_overrides)
+    scs = [_variant(raw, ov) for ov in variants]
     return [res.metrics for res in run_batch(scs, nthread=nthread)]
 
 

@@ -33,7 +33,7 @@ from mujoco import batch as mjbatch
 from actuator_bench.batch import run_batch
 from actuator_bench.laws import stribeck_passive
 from actuator_bench.model import build_model
-from actuator_bench.plant import Plant
+from actuator_bench.plant import Plant, applied_friction
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import load_scenario
 
@@ -62,7 +62,7 @@ class RecordingPlant(Plant):
             self.inputs.append((d.ctrl.item(0), stri))
             mujoco.mj_step(self.m, d)
             if i == 0:
-                self.friction_true = -(d.qfrc_constraint.item(ir) + d.qfrc_damper.item(ir) + stri)
+                self.friction_true = applied_friction(d.qfrc_constraint.item(ir), d.qfrc_damper.item(ir), stri)
                 self.torque_transmitted = -d.qfrc_constraint.item(self.isl)
                 self.u_applied = d.qfrc_actuator.item(ir)
 
