@@ -152,16 +152,21 @@ def _rerun_setup(args: argparse.Namespace) -> tuple[frozenset[str], str | None]:
 
 
 def _status(args: argparse.Namespace, status: int) -> int:
-    """Exit 2 after a run whose requested rerun mode could not work (its outputs are written)."""
-    return EXIT_BAD_INPUT if status == EXIT_OK and getattr(args, "_rerun_error", None) else status
+    """Exit 2 after a run whose requested rerun mode could not work or whose recording failed
+    (the run's outputs are written; the reason was printed as one line)."""
+    failed = getattr(args, "_rerun_error", None) or any(s.error for s in getattr(args, "_sinks", []))
+    return EXIT_BAD_INPUT if status == EXIT_OK and failed else status
 
 
-def _sinks(modes: frozenset[str], url: str | None, out: Path, name: str, recording_id: str | None = None) -> list:
+def _sinks(args: argparse.Namespace, modes: frozenset[str], url: str | None, out: Path, name: str,
+           recording_id: str | None = None) -> list:
     if not modes:
         return []
     from .sinks.rerun_sink import RerunSink
 
-    return [RerunSink(modes, out, connect_url=url, recording_name=name, recording_id=recording_id)]
+    sink = RerunSink(modes, out, connect_url=url, recording_name=name, recording_id=recording_id)
+    args.__dict__.setdefault("_sinks", []).append(sink)
+    return [sink]
 
 
 def _after_live(modes: frozenset[str]) -> None:
@@ -179,7 +184,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     modes, url = _rerun_setup(args)
     out = args.out or Path("runs") / sc.name
     bar = Progress(f"run {sc.name}")
-    sinks = _sinks(modes, url, out, sc.name)
+    sinks = _sinks(args, modes, url, out, sc.name)
     try:
         res = run_scenario(sc, progress=bar, observers=sinks)
     finally:
@@ -214,7 +219,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         bar = Progress(f"{sc.name}/{name}")
         try:
             # one recording per variant (same application), so the viewer can overlay them
-            return run_scenario(scv, progress=bar, observers=_sinks(modes, url, out / name, name, f"{compare_id}-{name}"))
+            return run_scenario(scv, progress=bar, observers=_sinks(args, modes, url, out / name, name, f"{compare_id}-{name}"))
         finally:
             bar.close()
 

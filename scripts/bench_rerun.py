@@ -2,16 +2,18 @@
 """Wall-time cost of the rerun sink: ``run --rerun save`` against ``run --rerun off``, in one process.
 
 The scenario (default: the built-in ``paper_simulation``) is simulated ``repeat`` times without a
-sink, then ``repeat`` times with a :class:`~actuator_bench.sinks.rerun_sink.RerunSink` in ``save``
-mode (each timed run includes the recording's blocking flush), writing the run directory each time
-as ``actuator-bench run`` does; a warm-up of each kind runs first. The `off` runs come first and the
-`save` runs are spaced by an untimed pause, because rerun's SDK keeps threads busy after a flush
-and, interleaved, they slow the next `off` run (measured: 0.49 s -> 0.8 s), which hides the cost.
-The ratio is min(save) / min(off); the target is <= 1.10.
+sink and ``repeat`` times with a :class:`~actuator_bench.sinks.rerun_sink.RerunSink` in ``save``
+mode, alternately, each run writing its run directory as ``actuator-bench run`` does and each
+``save`` run including the wait for the recording's flush (the ``.rrd`` is complete when the run
+returns); a warm-up of each kind runs first (it starts the sink's worker process) and every timed
+run follows an untimed pause of ``settle`` seconds, so that no run pays for the previous one's
+background work. The ratio is min(save) / min(off); the target is <= 1.10. ``--inline`` runs the
+rerun calls in the run's thread (``RerunSink(background=False)``) instead of the worker process,
+to show what the worker saves.
 
 Usage::
 
-    python scripts/bench_rerun.py                 # 3 repeats, human-readable
+    python scripts/bench_rerun.py                 # 5 repeats of each, human-readable
     python scripts/bench_rerun.py --repeat 5 --json
     python scripts/bench_rerun.py --set sim.duration=5 --set controller.kind=paper
 """
@@ -40,23 +42,21 @@ def _one(sc, out: Path, save: bool, sink_kwargs: dict | None = None) -> tuple[fl
 
 
 def bench(scenario: str = "paper_simulation", overrides: list[str] | None = None, repeat: int = 3,
-          sink_kwargs: dict | None = None, settle_s: float = 2.0) -> dict:
-    """Time ``repeat`` off runs, then ``repeat`` save runs (each includes the recording's flush);
-    ``sink_kwargs`` go to :class:`RerunSink`."""
+          sink_kwargs: dict | None = None, settle_s: float = 1.0) -> dict:
+    """Time ``repeat`` off and ``repeat`` save runs, alternately, each after ``settle_s`` of pause
+    (each save run includes the recording's flush); ``sink_kwargs`` go to :class:`RerunSink`."""
     sc = load_scenario(scenario, overrides or [])
     off: list[float] = []
     save: list[float] = []
     in_sink: list[float] = []
     with tempfile.TemporaryDirectory(prefix="bench_rerun_") as tmp:
         root = Path(tmp)
-        # every `off` run first: rerun's SDK keeps worker threads busy for a while after a recording
-        # is flushed, and on 2 cores they would slow an interleaved `off` run down and hide the cost
         _one(sc, root / "warm_off", False)
-        for i in range(repeat):
-            off.append(_one(sc, root / f"off{i}", False)[0])
         _one(sc, root / "warm_save", True, sink_kwargs)
         for i in range(repeat):
-            time.sleep(settle_s)   # let the previous recording's background work end (not timed)
+            time.sleep(settle_s)   # let the previous run's background work end (not timed)
+            off.append(_one(sc, root / f"off{i}", False)[0])
+            time.sleep(settle_s)
             w, s = _one(sc, root / f"save{i}", True, sink_kwargs)
             save.append(w)
             in_sink.append(s)
@@ -82,10 +82,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="paper_simulation", help="built-in name or YAML path")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--repeat", type=int, default=3, help="repeats of each (min is taken)")
+    ap.add_argument("--repeat", type=int, default=5, help="repeats of each (min is taken)")
     ap.add_argument("--min-interval", type=float, default=None,
                     help="RerunSink.min_interval_s: wall seconds between sends (default: the sink's)")
     ap.add_argument("--no-3d", action="store_true", help="without the 3D poses (pose_rate_hz=0)")
+    ap.add_argument("--inline", action="store_true",
+                    help="rerun calls in the run's thread (RerunSink(background=False)), not the worker process")
     ap.add_argument("--json", action="store_true", help="print the result as JSON")
     args = ap.parse_args(argv)
     kw: dict = {}
@@ -93,13 +95,16 @@ def main(argv: list[str] | None = None) -> int:
         kw["min_interval_s"] = args.min_interval
     if args.no_3d:
         kw["pose_rate_hz"] = 0.0
+    if args.inline:
+        kw["background"] = False
     r = bench(args.scenario, args.overrides, max(1, args.repeat), kw)
     if args.json:
         print(json.dumps(r, indent=2))
     else:
         print(f"{r['scenario']}: {r['control_steps']} control steps, min of {r['repeat']}")
         print(f"  --rerun off : {r['off_min_s']:.3f} s")
-        print(f"  --rerun save: {r['save_min_s']:.3f} s  (inside the sink: {min(r['sink_s']):.3f} s, "
+        print(f"  --rerun save: {r['save_min_s']:.3f} s  ({'inline' if args.inline else 'worker process'}; "
+              f"the run's thread inside the sink: {min(r['sink_s']):.3f} s, "
               f"recording {r['rrd_bytes'] / 1e6:.1f} MB)")
         print(f"  ratio save/off = {r['ratio']:.3f}  (target <= {r['target']:.2f})")
     return 0

@@ -188,3 +188,60 @@ def test_modes_parsing_and_validation():
     assert normalize_url(None) == "rerun+http://127.0.0.1:9876/proxy"
     with pytest.raises(RerunConnectError):
         normalize_url("http://example.com")
+
+
+def test_inline_writer_records_the_same_values_as_the_worker(tmp_path, saved):
+    # background=False runs the same writer in the run's thread: the recording holds the same bits
+    d, sc, _, res = saved
+    sink = RerunSink({"save"}, tmp_path, recording_name="inline", pose_rate_hz=0, background=False)
+    run_scenario(sc, observers=[sink], chunk_steps=300)
+    assert sink.error is None and sink.rows_sent == sc.sim.n_control
+    got, ref = _read_scalars(tmp_path / "recording.rrd"), _read_scalars(d / "recording.rrd")
+    assert set(got) == {e for e in ref}
+    for ent in ref:
+        np.testing.assert_array_equal(got[ent][1], ref[ent][1], err_msg=ent)
+
+
+def test_a_dead_worker_is_reported_within_seconds_and_the_run_is_kept(tmp_path):
+    import os
+    import signal
+
+    from actuator_bench.sinks import rerun_sink
+
+    sc = load_scenario("paper_simulation", ["sim.duration=0.3"])
+    lines: list[str] = []
+    sink = RerunSink({"save"}, tmp_path / "a", pose_rate_hz=0, print_fn=lines.append)
+    worker = rerun_sink._worker()
+    os.kill(worker.pid, signal.SIGKILL)
+    t0 = time.perf_counter()
+    res = run_scenario(sc, observers=[sink])
+    assert time.perf_counter() - t0 < 5.0          # no hang waiting for a dead process
+    assert res.traces["time"].size == sc.sim.n_control
+    assert sink.error is not None and "worker" in sink.error
+    assert len(lines) == 1 and "the run itself is kept" in lines[0]
+    # the next sink gets a fresh worker
+    again = RerunSink({"save"}, tmp_path / "b", pose_rate_hz=0)
+    run_scenario(sc, observers=[again])
+    assert again.error is None and again.rows_sent == sc.sim.n_control
+
+
+def test_a_script_making_a_sink_at_top_level_runs_once(tmp_path):
+    # the worker is spawned without re-running the parent's __main__ (an unguarded script would
+    # otherwise start itself again in the worker)
+    import subprocess
+
+    script = tmp_path / "top.py"
+    script.write_text(
+        "from pathlib import Path\n"
+        "from actuator_bench.runner import run_scenario\n"
+        "from actuator_bench.scenario import load_scenario\n"
+        "from actuator_bench.sinks.rerun_sink import RerunSink\n"
+        "print('top-level ran', flush=True)\n"
+        "sink = RerunSink({'save'}, Path(__file__).parent / 'out', pose_rate_hz=0)\n"
+        "run_scenario(load_scenario('paper_simulation', ['sim.duration=0.2']), observers=[sink])\n"
+        "assert sink.error is None, sink.error\n"
+        "print('rows', sink.rows_sent, flush=True)\n")
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.count("top-level ran") == 1 and "rows 200" in p.stdout
+    assert (tmp_path / "out" / "recording.rrd").stat().st_size > 0

@@ -2,7 +2,10 @@
 
 :class:`RerunSink` is a :class:`~actuator_bench.runner.RunObserver`. Every chunk of rows the runner
 hands it is sent with ``rr.send_columns`` (one call per trace, never one ``rr.log`` per sample) on
-the duration timeline ``sim_time``; one entity per trace, named like the trace
+the duration timeline ``sim_time``. The rerun calls run in a worker process (one per process,
+shared by every sink; ``background=False`` runs them inline): the run's thread only queues numpy
+blocks, every ``min_interval_s`` of wall time, so on two cores recording costs the run little.
+One entity per trace, named like the trace
 (``/tracking/theta_ref``, ``/friction/friction_true``, ``/control/u`` ...). Derived estimation errors
 (``/estimation_error/*``), a 3D view of the actuator posed at ``pose_rate_hz`` of simulated time,
 the scenario and the metrics are sent too. The blueprint has one view per paper figure.
@@ -47,6 +50,7 @@ import socket
 import sys
 import time
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 from urllib.parse import urlsplit
@@ -173,6 +177,8 @@ def check_rerun_modes(modes: Iterable[str], connect_url: str | None = None, *, t
 # serving: one gRPC server per port for the whole process, shared by every sink (compare variants)
 
 _HUBS: dict[int, tuple[Any, str]] = {}
+#: URLs served for this process's sinks (by this process or by its rerun worker)
+_SERVED_URLS: set[str] = set()
 
 
 def _port_free(port: int) -> bool:
@@ -216,8 +222,8 @@ def _serve_hub(port: int, application_id: str) -> str:
 
 
 def served_urls() -> list[str]:
-    """URLs of the gRPC servers this process hosts (``serve`` mode)."""
-    return sorted({url for _, url in _HUBS.values()})
+    """URLs of the gRPC servers this process's sinks serve (``serve`` mode)."""
+    return sorted(_SERVED_URLS | {url for _, url in _HUBS.values()})
 
 
 def hold_servers(stream: Any = None, poll: float = 0.5, max_seconds: float | None = None) -> None:
@@ -327,6 +333,12 @@ def _figure_views(present: set[str], prefix: str, has_3d: bool) -> Any:
     return rrb.Blueprint(rrb.Tabs(*tabs), rrb.TimePanel(state="collapsed"), collapse_panels=False)
 
 
+def _deferred_errors(columns: Iterable[str]) -> list[str]:
+    """Derived errors whose true trace is not among the streamed columns (sent by finish, from the traces)."""
+    cols = set(columns)
+    return [d for d in _derived_names(cols - {"time"}) if _DERIVED[d][3] is not None and _DERIVED[d][3] not in cols]
+
+
 def _derived_names(present: set[str]) -> list[str]:
     out = []
     for name, (_, _, est, true) in _DERIVED.items():
@@ -383,117 +395,81 @@ def _vec_items(rows: np.ndarray, item_type: Any) -> Any:
 
 
 # --------------------------------------------------------------------------------------------------
-# the sink
+# the writer: everything that talks to rerun for one recording (in the worker process, or inline)
 
 
-class RerunSink:
-    """A :class:`~actuator_bench.runner.RunObserver` that streams the traces to rerun.
+@dataclass(frozen=True)
+class _RunInfo:
+    """What a writer needs of the scenario (picklable, sent to the worker process)."""
 
-    ``modes``: subset of {"save", "spawn", "serve", "connect"}; ``out_dir``: where ``save`` writes
-    ``recording.rrd`` (required for ``save``); ``connect_url``: for ``connect`` (default
-    ``rerun+http://127.0.0.1:9876/proxy``); ``application_id``: the same for every run one wants
-    to compare; ``recording_id``: a fresh UUID when None; ``recording_name``: shown in the viewer
-    (default: the scenario name); ``entity_prefix``: put every entity below it (e.g. ``/pd``) to
-    overlay several variants inside ONE recording (same ``recording_id``);
-    ``pose_rate_hz``: rate of the 3D poses in simulated time (0 = no 3D view);
-    ``min_interval_s``: rows are buffered and sent at most every this many seconds of wall time
-    (and at the latest every ``max_batch_rows`` rows): fewer, larger ``send_columns`` calls cost less;
-    ``print_fn``: where the ``serve`` URL is announced.
-    """
+    name: str                 # recording name shown in the viewer
+    scenario_json: str        # the scenario, logged as a text document
+    control_period: float     # [s] one row per control period
+    half_width: float         # [rad] j0, for the dead-zone estimation error
 
-    def __init__(self, modes: Iterable[str], out_dir: Path | str | None = None, *, connect_url: str | None = None,
-                 application_id: str = DEFAULT_APPLICATION_ID, recording_id: str | None = None,
-                 recording_name: str | None = None, entity_prefix: str = "", serve_port: int = DEFAULT_PORT,
-                 spawn_port: int = DEFAULT_PORT, pose_rate_hz: float = 30.0, min_interval_s: float = 0.05,
-                 max_batch_rows: int = 10_000, print_fn: Callable[[str], None] | None = None) -> None:
-        self.modes = frozenset(modes)
-        unknown = sorted(self.modes - set(RERUN_MODES))
-        if unknown or not self.modes:
-            raise RerunModeError(f"RerunSink: modes must be a non-empty subset of {', '.join(RERUN_MODES)}, got {sorted(self.modes)}")
-        if "save" in self.modes and out_dir is None:
-            raise RerunModeError("RerunSink: mode 'save' needs out_dir (where recording.rrd goes)")
-        self.out_dir = Path(out_dir) if out_dir is not None else None
-        self.connect_url = normalize_url(connect_url) if "connect" in self.modes else None
-        self.application_id = application_id
-        self.recording_id = recording_id or str(uuid.uuid4())
-        self.recording_name = recording_name
-        self.prefix = "/" + entity_prefix.strip("/") if entity_prefix.strip("/") else ""
-        self.serve_port = serve_port
-        self.spawn_port = spawn_port
-        self.pose_rate_hz = pose_rate_hz
-        self.min_interval_s = min_interval_s
-        self.max_batch_rows = max_batch_rows
-        #: keep copies of buffered rows (the runner's views point into its preallocated table, whose
-        #: rows never change once written, so a view is safe and copying is off by default)
-        self._copy_rows = False
-        self.print_fn = print_fn if print_fn is not None else (lambda s: print(s, file=sys.stderr, flush=True))
-        self.served_url: str | None = None
+
+@dataclass(frozen=True)
+class _WriterConfig:
+    modes: frozenset[str]
+    rrd_path: Path | None
+    urls: tuple[str, ...]     # gRPC sinks (spawned viewer, served hub, connect URL)
+    application_id: str
+    recording_id: str
+    prefix: str
+    spawn_port: int
+    pose_rate_hz: float
+
+
+class _Writer:
+    """One recording: opens its sinks, logs styles/blueprint/3D in :meth:`start`, one
+    ``send_columns`` per trace per :meth:`send`, late traces and metrics in :meth:`finish`."""
+
+    def __init__(self, cfg: _WriterConfig) -> None:
+        self.cfg = cfg
+        self.prefix = cfg.prefix
         self.rows_sent = 0
-        self.send_seconds = 0.0  # wall time spent inside start/chunk/finish
         self._rec: Any = None
         self._closed = False
 
-    @property
-    def rrd_path(self) -> Path | None:
-        """``OUT_DIR/recording.rrd`` in ``save`` mode, else None."""
-        return self.out_dir / "recording.rrd" if "save" in self.modes and self.out_dir is not None else None
-
-    # ---------------------------------------------------------------- observer protocol
-
-    def start(self, scenario: Any, built: Any, columns: tuple[str, ...], n_samples: int) -> None:
+    def start(self, info: _RunInfo, model: Any, columns: tuple[str, ...]) -> None:
         import rerun as rr
 
-        t0 = time.perf_counter()
-        check_rerun_modes(self.modes, self.connect_url)
-        rec = rr.RecordingStream(self.application_id, recording_id=self.recording_id)
+        cfg = self.cfg
+        rec = rr.RecordingStream(cfg.application_id, recording_id=cfg.recording_id)
+        self._rec = rec
         sinks: list[Any] = []
-        if self.rrd_path is not None:
-            self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
-            sinks.append(rr.FileSink(str(self.rrd_path)))
-        urls: list[str] = []
-        if "spawn" in self.modes:
+        if cfg.rrd_path is not None:
+            cfg.rrd_path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(str(cfg.rrd_path)))
+        if "spawn" in cfg.modes:
             try:
-                rr.spawn(port=self.spawn_port, connect=False)
+                rr.spawn(port=cfg.spawn_port, connect=False)
             except Exception as exc:  # noqa: BLE001 - the binding raises plain exceptions
                 raise RerunModeError(f"--rerun spawn: could not start the rerun viewer ({exc}); use --rerun save") from None
-            urls.append(f"rerun+http://127.0.0.1:{self.spawn_port}/proxy")
-        if "serve" in self.modes:
-            self.served_url = _serve_hub(self.serve_port, self.application_id)
-            self.print_fn(f"rerun: serving on {self.served_url} (connect a viewer: rerun {self.served_url})")
-            urls.append(self.served_url)
-        if self.connect_url is not None:
-            urls.append(self.connect_url)
-        for url in dict.fromkeys(urls):
+        for url in dict.fromkeys(cfg.urls):
             sinks.append(rr.GrpcSink(url))
         rec.set_sinks(*sinks)
-        self._rec = rec
 
-        name = self.recording_name or scenario.name
-        rec.send_recording_name(name)
+        rec.send_recording_name(info.name)
         self._columns = tuple(columns)
         present = set(columns) - {"time"}
         self._time_col = columns.index("time") if "time" in columns else None
-        self._dt = float(scenario.sim.control_period)
+        self._dt = float(info.control_period)
         self._series = [(i, entity_path(c, self.prefix)) for i, c in enumerate(columns) if c != "time"]
         col_idx = {c: i for i, c in enumerate(columns)}
         self._derived: list[tuple[str, int, int | None, float]] = []
-        self._deferred: list[str] = []  # derived errors whose true trace only exists after the run
+        self._deferred = _deferred_errors(columns)  # their true trace only exists after the run
         for d in _derived_names(present):
             _, _, est, true = _DERIVED[d]
-            if true is not None and true not in col_idx:
-                self._deferred.append(d)
+            if d in self._deferred:
                 continue
-            j0 = float(scenario.plant.backlash.half_width) if d == "dead_zone" else 0.0
+            j0 = float(info.half_width) if d == "dead_zone" else 0.0
             self._derived.append((f"{self.prefix}/estimation_error/{d}", col_idx[est],
                                   col_idx[true] if true is not None else None, j0))
         self._desc = next(iter(rr.Scalars.columns(scalars=[0.0]))).component_descriptor()
         self._pose_desc = [(c.component_descriptor(), c.as_arrow_array().type) for c in
                            rr.Transform3D.columns(translation=np.zeros((1, 3)), quaternion=np.array([[0.0, 0.0, 0.0, 1.0]]))]
         self._offsets: dict[int, Any] = {}
-        self._pending: list[np.ndarray] = []
-        self._pending_first: int | None = None
-        self._pending_rows = 0
-        self._last_send = time.perf_counter()
 
         # static styling: one SeriesLines per entity
         for c in columns:
@@ -505,39 +481,22 @@ class RerunSink:
             label, color, _, _ = _DERIVED[d]
             rec.log(f"{self.prefix}/estimation_error/{d}", rr.SeriesLines(colors=[color], names=[label], widths=[1.5]),
                     static=True)
-        rec.log(f"{self.prefix}/scenario", rr.TextDocument(json.dumps(scenario.to_dict(), indent=1), media_type="text/plain"),
-                static=True)
+        rec.log(f"{self.prefix}/scenario", rr.TextDocument(info.scenario_json, media_type="text/plain"), static=True)
 
-        self._bodies = self._log_actuator(rec, built, col_idx) if self.pose_rate_hz > 0 else []
-        stride = 1.0 / (self.pose_rate_hz * self._dt) if self.pose_rate_hz > 0 else 1.0
+        pose = cfg.pose_rate_hz > 0 and model is not None
+        self._bodies = self._log_actuator(rec, model, col_idx) if pose else []
+        stride = 1.0 / (cfg.pose_rate_hz * self._dt) if pose else 1.0
         self._pose_stride = max(1, int(round(stride)))
         shown = present | ({"w_true"} if "transmitted" in self._deferred else set())
         rec.send_blueprint(_figure_views(shown, self.prefix, bool(self._bodies)), make_active=True, make_default=True)
-        self.send_seconds += time.perf_counter() - t0
 
-    def chunk(self, rows: np.ndarray, first_row: int) -> None:
-        """Buffer the rows; send them once ``min_interval_s`` of wall time passed since the last send."""
-        if rows.shape[0] == 0 or self._rec is None:
-            return
-        t0 = time.perf_counter()
-        self._pending.append(np.array(rows, dtype=np.float64, copy=True) if self._copy_rows else rows)
-        if self._pending_first is None:
-            self._pending_first = first_row
-        self._pending_rows += rows.shape[0]
-        if t0 - self._last_send >= self.min_interval_s or self._pending_rows >= self.max_batch_rows:
-            self._send_pending()
-            self._last_send = time.perf_counter()
-        self.send_seconds += time.perf_counter() - t0
-
-    def _send_pending(self) -> None:
+    def send(self, rows: np.ndarray, first_row: int) -> None:
+        """Send rows ``first_row ...`` of the run (one row per control period), one call per trace."""
         import rerun as rr
 
-        if not self._pending:
-            return
-        rows = self._pending[0] if len(self._pending) == 1 else np.concatenate(self._pending)
-        first_row = self._pending_first or 0
-        self._pending, self._pending_first, self._pending_rows = [], None, 0
         n = rows.shape[0]
+        if n == 0:
+            return
         rec = self._rec
         cols = np.ascontiguousarray(rows.T)
         if self._time_col is not None:
@@ -576,19 +535,14 @@ class RerunSink:
             offsets = self._offsets[n] = pa.array(np.arange(n + 1, dtype=np.int32))
         return offsets
 
-    def finish(self, traces: Mapping[str, np.ndarray], metrics: Mapping[str, Any]) -> None:
+    def finish(self, late: Mapping[str, np.ndarray], metrics_text: str) -> int:
+        """Send the late traces and the metrics, flush and close; returns the rows sent."""
         import rerun as rr
 
-        if self._rec is None:
-            return
-        t0 = time.perf_counter()
-        text = json.dumps({k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in metrics.items()},
-                          indent=2, sort_keys=True, default=str)
-        self._send_pending()
-        self._send_late(traces)
-        self._rec.log(f"{self.prefix}/metrics", rr.TextDocument(text, media_type="text/plain"), static=True)
+        self._send_late(late)
+        self._rec.log(f"{self.prefix}/metrics", rr.TextDocument(metrics_text, media_type="text/plain"), static=True)
         self.close()
-        self.send_seconds += time.perf_counter() - t0
+        return self.rows_sent
 
     def _send_late(self, traces: Mapping[str, np.ndarray]) -> None:
         """Traces the runner derives after the loop (e.g. ``w_true``) and the errors that need them."""
@@ -626,12 +580,12 @@ class RerunSink:
 
     # ---------------------------------------------------------------- 3D
 
-    def _log_actuator(self, rec: Any, built: Any, col_idx: Mapping[str, int]) -> list[tuple[str, int, np.ndarray, np.ndarray, np.ndarray]]:
-        """Log the MJCF's geoms as static shapes; return the bodies to pose (path, trace column, pos, axis, quat)."""
+    def _log_actuator(self, rec: Any, model: Any, col_idx: Mapping[str, int]) -> list[tuple[str, int, np.ndarray, np.ndarray, np.ndarray]]:
+        """Log the MJCF's geoms (of the compiled ``MjModel``) as static shapes; return the bodies to
+        pose (path, trace column, pos, axis, quat)."""
         import mujoco
         import rerun as rr
 
-        model = built.model
         root = f"{self.prefix}/actuator"
         rec.log(root, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         joint_trace = {"reducer": "theta_reducer", "slack": "delta_theta"}
@@ -712,3 +666,328 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         aw * bz + ax * by - ay * bx + az * bw,
         aw * bw - ax * bx - ay * by - az * bz,
     ])
+
+
+
+# --------------------------------------------------------------------------------------------------
+# where the writers run: inline (this thread) or in one worker process shared by every sink
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if isinstance(exc, RerunModeError) else f"{type(exc).__name__}: {text}"
+
+
+class _InlineBackend:
+    """Runs the writers in the calling thread. A writer that fails is dropped and its error kept
+    for :meth:`finish`, so a broken sink never stops a run."""
+
+    def __init__(self) -> None:
+        self._writers: dict[str, _Writer] = {}
+        self._failed: dict[str, str] = {}
+
+    def serve(self, port: int, application_id: str) -> str:
+        return _serve_hub(port, application_id)
+
+    def start(self, rid: str, cfg: _WriterConfig, info: _RunInfo, model: Any, columns: tuple[str, ...]) -> None:
+        self._failed.pop(rid, None)
+        w = self._writers[rid] = _Writer(cfg)
+        try:
+            w.start(info, model, columns)
+        except Exception as exc:  # noqa: BLE001 - kept and reported by finish()
+            self._fail(rid, exc)
+
+    def send(self, rid: str, rows: np.ndarray, first_row: int) -> None:
+        w = self._writers.get(rid)
+        if w is None:
+            return
+        try:
+            w.send(rows, first_row)
+        except Exception as exc:  # noqa: BLE001
+            self._fail(rid, exc)
+
+    def finish(self, rid: str, late: Mapping[str, np.ndarray], metrics_text: str) -> int:
+        """Rows the recording received; raises :class:`RerunModeError` if it failed at any point."""
+        w = self._writers.pop(rid, None)
+        if rid in self._failed:
+            raise RerunModeError(self._failed.pop(rid))
+        if w is None:
+            raise RerunModeError(f"no recording {rid!r} was started")
+        try:
+            return w.finish(late, metrics_text)
+        except Exception as exc:  # noqa: BLE001
+            raise RerunModeError(_one_line(exc)) from None
+
+    def _fail(self, rid: str, exc: BaseException) -> None:
+        self._failed[rid] = _one_line(exc)
+        w = self._writers.pop(rid, None)
+        if w is not None:
+            try:
+                w.close()
+            except Exception:  # noqa: BLE001 - already failing; the first error is the one reported
+                pass
+
+
+def _worker_main(requests: Any, replies: Any) -> None:
+    """The worker process: runs an :class:`_InlineBackend` on the requests, in order, until None.
+    Requests with a sequence number (``serve``, ``finish``) get a ``(seq, "ok"|"error", value)`` reply."""
+    try:  # below the run's priority: on a busy machine the simulation keeps its core, the recording waits
+        os.nice(10)
+    except (AttributeError, OSError):
+        pass
+    backend = _InlineBackend()
+    while True:
+        msg = requests.get()
+        if msg is None:
+            return
+        op, seq, args = msg
+        try:
+            value, status = getattr(backend, op)(*args), "ok"
+        except Exception as exc:  # noqa: BLE001 - sent back as one line
+            value, status = _one_line(exc), "error"
+        if seq is not None:
+            replies.put((seq, status, value))
+
+
+def _start_without_main(proc: Any) -> None:
+    """Start a spawn-context process without re-running the parent's ``__main__`` in it.
+
+    multiprocessing's spawn re-imports the main script in the child (to find functions defined
+    there), which runs any unguarded top-level code of that script a second time: a user's script
+    that makes a sink at top level would start workers recursively. The worker needs nothing from
+    ``__main__`` (its target lives in this module), so the main module's ``__spec__``/``__file__``
+    are hidden while the child is prepared, and restored at once.
+    """
+    main = sys.modules.get("__main__")
+    hidden: dict[str, Any] = {}
+    if main is not None:
+        for attr in ("__spec__", "__file__"):
+            if attr in vars(main):
+                hidden[attr] = vars(main)[attr]
+        if "__spec__" in hidden:
+            main.__spec__ = None
+        if "__file__" in hidden:
+            del main.__file__
+    try:
+        proc.start()
+    finally:
+        for attr, value in hidden.items():
+            setattr(main, attr, value)
+
+
+class _WorkerBackend:
+    """The :class:`_InlineBackend` API, run by a separate process (``multiprocessing`` spawn).
+
+    The run's thread only queues rows (a pickled numpy block every ``min_interval_s``); the worker
+    builds the arrow columns, calls ``send_columns`` and runs rerun's encoders on the other core.
+    ``serve`` and ``finish`` wait for the worker's answer, checking that it is alive, so a dead
+    worker is a :class:`RerunModeError` within a fraction of a second, not a hang.
+    """
+
+    def __init__(self) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        self._requests = ctx.Queue()
+        self._replies = ctx.Queue()
+        self._requests.cancel_join_thread()   # never block interpreter exit on a dead worker
+        self._proc = ctx.Process(target=_worker_main, args=(self._requests, self._replies),
+                                 name="actuator-bench-rerun", daemon=True)
+        _start_without_main(self._proc)
+        self._seq = 0
+
+    def alive(self) -> bool:
+        return self._proc.is_alive()
+
+    @property
+    def pid(self) -> int | None:
+        return self._proc.pid
+
+    def _call(self, op: str, *args: Any, timeout: float) -> Any:
+        import queue
+
+        self._seq += 1
+        seq = self._seq
+        self._requests.put((op, seq, args))
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                got, status, value = self._replies.get(timeout=0.1)
+            except queue.Empty:
+                if not self._proc.is_alive():
+                    raise RerunModeError(f"the rerun worker process ended (exit code {self._proc.exitcode}) "
+                                         f"before answering {op!r}") from None
+                if time.monotonic() > deadline:
+                    raise RerunModeError(f"the rerun worker did not answer {op!r} within {timeout:g} s") from None
+                continue
+            if got != seq:   # the late answer of a call that timed out
+                continue
+            if status != "ok":
+                raise RerunModeError(value)
+            return value
+
+    def serve(self, port: int, application_id: str) -> str:
+        return self._call("serve", port, application_id, timeout=60.0)
+
+    def start(self, rid: str, cfg: _WriterConfig, info: _RunInfo, model: Any, columns: tuple[str, ...]) -> None:
+        self._requests.put(("start", None, (rid, cfg, info, model, columns)))
+
+    def send(self, rid: str, rows: np.ndarray, first_row: int) -> None:
+        self._requests.put(("send", None, (rid, rows, first_row)))
+
+    def finish(self, rid: str, late: Mapping[str, np.ndarray], metrics_text: str) -> int:
+        return self._call("finish", rid, late, metrics_text, timeout=300.0)
+
+
+_INLINE = _InlineBackend()
+_WORKER: _WorkerBackend | None = None
+
+
+def _worker() -> _WorkerBackend:
+    """The process's rerun worker (started on first use, restarted if it died)."""
+    global _WORKER
+    if _WORKER is None or not _WORKER.alive():
+        _WORKER = _WorkerBackend()
+    return _WORKER
+
+
+# --------------------------------------------------------------------------------------------------
+# the sink
+
+class RerunSink:
+    """A :class:`~actuator_bench.runner.RunObserver` that streams the traces to rerun.
+
+    ``modes``: subset of {"save", "spawn", "serve", "connect"}; ``out_dir``: where ``save`` writes
+    ``recording.rrd`` (required for ``save``); ``connect_url``: for ``connect`` (default
+    ``rerun+http://127.0.0.1:9876/proxy``); ``application_id``: the same for every run one wants
+    to compare; ``recording_id``: a fresh UUID when None; ``recording_name``: shown in the viewer
+    (default: the scenario name); ``entity_prefix``: put every entity below it (e.g. ``/pd``) to
+    overlay several variants inside ONE recording (same ``recording_id``);
+    ``pose_rate_hz``: rate of the 3D poses in simulated time (0 = no 3D view);
+    ``min_interval_s``: rows are buffered and sent at most every this many seconds of wall time
+    (and at the latest every ``max_batch_rows`` rows): fewer, larger ``send_columns`` calls cost less;
+    ``print_fn``: where the ``serve`` URL and a failed recording are announced;
+    ``background``: True (default) runs the rerun calls in a worker process shared by every sink
+    of this process (started when the first sink is made), so the run's thread only hands over
+    numpy blocks; False runs them in the run's thread.
+
+    A recording that fails during the run (the viewer cannot be spawned, the worker died, ...)
+    never stops the run: :attr:`error` gets the one-line reason, which is also printed.
+    """
+
+    def __init__(self, modes: Iterable[str], out_dir: Path | str | None = None, *, connect_url: str | None = None,
+                 application_id: str = DEFAULT_APPLICATION_ID, recording_id: str | None = None,
+                 recording_name: str | None = None, entity_prefix: str = "", serve_port: int = DEFAULT_PORT,
+                 spawn_port: int = DEFAULT_PORT, pose_rate_hz: float = 30.0, min_interval_s: float = 0.05,
+                 max_batch_rows: int = 10_000, print_fn: Callable[[str], None] | None = None,
+                 background: bool = True) -> None:
+        self.modes = frozenset(modes)
+        unknown = sorted(self.modes - set(RERUN_MODES))
+        if unknown or not self.modes:
+            raise RerunModeError(f"RerunSink: modes must be a non-empty subset of {', '.join(RERUN_MODES)}, got {sorted(self.modes)}")
+        if "save" in self.modes and out_dir is None:
+            raise RerunModeError("RerunSink: mode 'save' needs out_dir (where recording.rrd goes)")
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.connect_url = normalize_url(connect_url) if "connect" in self.modes else None
+        self.application_id = application_id
+        self.recording_id = recording_id or str(uuid.uuid4())
+        self.recording_name = recording_name
+        self.prefix = "/" + entity_prefix.strip("/") if entity_prefix.strip("/") else ""
+        self.serve_port = serve_port
+        self.spawn_port = spawn_port
+        self.pose_rate_hz = pose_rate_hz
+        self.min_interval_s = min_interval_s
+        self.max_batch_rows = max_batch_rows
+        self.print_fn = print_fn if print_fn is not None else (lambda s: print(s, file=sys.stderr, flush=True))
+        self.background = background
+        self.served_url: str | None = None
+        self.rows_sent = 0       # rows the recording received (known after finish)
+        self.rows_handed = 0     # rows handed to the writer so far
+        self.send_seconds = 0.0  # wall time of the run's thread inside start/chunk/finish
+        self.error: str | None = None
+        self._started = False
+        self._finished = False
+        # start the worker now: its imports overlap the model build of the run
+        self._backend: _InlineBackend | _WorkerBackend = _worker() if background else _INLINE
+
+    @property
+    def rrd_path(self) -> Path | None:
+        """``OUT_DIR/recording.rrd`` in ``save`` mode, else None."""
+        return self.out_dir / "recording.rrd" if "save" in self.modes and self.out_dir is not None else None
+
+    # ---------------------------------------------------------------- observer protocol
+
+    def start(self, scenario: Any, built: Any, columns: tuple[str, ...], n_samples: int) -> None:
+        """Check the modes (raises before the run when one cannot work), then open the recording."""
+        t0 = time.perf_counter()
+        check_rerun_modes(self.modes, self.connect_url)
+        urls: list[str] = []
+        if "spawn" in self.modes:
+            urls.append(f"rerun+http://127.0.0.1:{self.spawn_port}/proxy")
+        if "serve" in self.modes:
+            self.served_url = self._backend.serve(self.serve_port, self.application_id)
+            _SERVED_URLS.add(self.served_url)
+            self.print_fn(f"rerun: serving on {self.served_url} (connect a viewer: rerun {self.served_url})")
+            urls.append(self.served_url)
+        if self.connect_url is not None:
+            urls.append(self.connect_url)
+        cfg = _WriterConfig(self.modes, self.rrd_path, tuple(urls), self.application_id, self.recording_id,
+                            self.prefix, self.spawn_port, self.pose_rate_hz)
+        info = _RunInfo(self.recording_name or scenario.name, json.dumps(scenario.to_dict(), indent=1),
+                        float(scenario.sim.control_period), float(scenario.plant.backlash.half_width))
+        self._columns = tuple(columns)
+        self._pending: list[np.ndarray] = []
+        self._pending_first: int | None = None
+        self._pending_rows = 0
+        self._last_send = time.perf_counter()
+        self._backend.start(self.recording_id, cfg, info, built.model if self.pose_rate_hz > 0 else None,
+                            self._columns)
+        self._started = True
+        self.send_seconds += time.perf_counter() - t0
+
+    def chunk(self, rows: np.ndarray, first_row: int) -> None:
+        """Buffer the rows; hand them over once ``min_interval_s`` of wall time passed since the last time.
+
+        The runner's blocks are fresh arrays that it never writes again, so they are kept as they are.
+        """
+        if rows.shape[0] == 0 or not self._started:
+            return
+        t0 = time.perf_counter()
+        self._pending.append(rows)
+        if self._pending_first is None:
+            self._pending_first = first_row
+        self._pending_rows += rows.shape[0]
+        if t0 - self._last_send >= self.min_interval_s or self._pending_rows >= self.max_batch_rows:
+            self._hand_over()
+            self._last_send = time.perf_counter()
+        self.send_seconds += time.perf_counter() - t0
+
+    def _hand_over(self) -> None:
+        if not self._pending:
+            return
+        rows = self._pending[0] if len(self._pending) == 1 else np.concatenate(self._pending)
+        first = self._pending_first or 0
+        self._pending, self._pending_first, self._pending_rows = [], None, 0
+        self._backend.send(self.recording_id, rows, first)
+        self.rows_handed += rows.shape[0]
+
+    def finish(self, traces: Mapping[str, np.ndarray], metrics: Mapping[str, Any]) -> None:
+        """Send what is left, the late traces and the metrics; wait until the recording is flushed."""
+        if not self._started or self._finished:
+            return
+        self._finished = True
+        t0 = time.perf_counter()
+        text = json.dumps({k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in metrics.items()},
+                          indent=2, sort_keys=True, default=str)
+        self._hand_over()
+        late = {k: np.asarray(v) for k, v in traces.items() if k not in self._columns}
+        needs = {x for d in _deferred_errors(self._columns) for x in _DERIVED[d][2:] if x}
+        if late or needs:
+            late.update({k: np.asarray(traces[k]) for k in needs | {"time"} if k in traces})
+        try:
+            self.rows_sent = self._backend.finish(self.recording_id, late, text)
+        except RerunModeError as exc:
+            self.error = str(exc)
+            where = f" ({self.rrd_path} may be incomplete)" if self.rrd_path is not None else ""
+            self.print_fn(f"rerun: the recording failed: {exc}{where}; the run itself is kept")
+        self.send_seconds += time.perf_counter() - t0
