@@ -77,7 +77,7 @@ class _Sub:
         self.idx, self.law, self.meas, self.whole = idx, law, meas, whole
 
 
-_MEAS_FIELDS = ("time", "theta_load", "theta_motor", "omega_load", "omega_motor", "theta_ref", "omega_ref",
+_MEAS_FIELDS = ("theta_load", "theta_motor", "omega_load", "omega_motor", "theta_ref", "omega_ref",
                 "alpha_ref", "u_last")
 
 
@@ -189,43 +189,52 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
         kinds.setdefault(sc.controller.kind, []).append(j)
     subs = [_Sub(np.array(ix), stack([make_controller(scs[j]) for j in ix]), Measurement(), len(ix) == nsim)
             for ix in kinds.values()]
-    u_cmd = np.zeros(nsim)
-    f_hat = np.zeros(nsim)
-    w_hat = np.zeros(nsim)
     gear = np.array([sc.plant.gear_ratio for sc in scs])
     split = gear * np.array([float(sc.plant.motors.count) for sc in scs])
     s1 = np.array([sc.plant.friction.stiction for sc in scs])
     beta = np.array([sc.plant.friction.stribeck for sc in scs])
 
-    rec = {c: np.full((n, nsim), np.nan) for c in METRIC_TRACES}
+    # per step: one row of each (n, nsim) array; "time" and "error" are filled after the loop from
+    # the same values (error = theta_load - theta_ref, the subtraction the single run does)
+    stored = ("theta_load", "u_command", "u", "friction_true", "torque_transmitted", "delta_theta", "friction_hat",
+              "w_hat")
+    rec = {c: np.full((n, nsim), np.nan) for c in stored}
+    r_load, r_ucmd, r_u, r_f, r_c, r_dth, r_fh, r_wh = (rec[c] for c in stored)
     alive = np.ones(nsim, dtype=bool)
     stop_step = np.full(nsim, n)
     reasons: dict[int, str] = {}
     u_last = np.zeros(nsim)
-    zero_w = b.warning[..., 1].sum(axis=1)
-    zero_total = int(zero_w.sum())
+    warning = b.warning                 # a live view of the counters
+    seen_w = warning[..., 1].sum(axis=1)
+    no_new_warning = warning.tobytes()
     all_motors = motor_ids.tolist() == list(range(m0.nu))
     if inputs is not None:
         inputs["ctrl"] = rec_ctrl = np.zeros((n, nsim, m0.nu))
         inputs["qfrc_applied"] = rec_qfa = np.zeros((n, substeps, nsim, m0.nv))
+    ids = None
+    step = b.step
+    sample = sensors.sample
+    whole = subs[0] if len(subs) == 1 else None
     wall0 = _time.perf_counter()
     for k in range(n):
         t = k * T
         th_r = qpos[:, qr].copy()      # copies: the bound arrays are live views of the batch state
         dth = qpos[:, qs].copy()
         th_load = th_r + dth
-        th_motor = gear * th_r
-        meas = sensors.sample(k, t, th_load, th_motor)
+        meas = sample(k, t, th_load, gear * th_r)
         meas.theta_ref = th_ref[k]
         meas.omega_ref = om_ref[k]
         meas.alpha_ref = al_ref[k]
         meas.u_last = u_last
-        meas.time = np.full(nsim, t)
-        for sub in subs:
-            if sub.whole:
-                u_cmd = sub.law.update(meas)
-                f_hat, _, _, w_hat = sub.law.signal_values()   # SIGNAL_NAMES order
-            else:
+        if whole is not None:
+            law = whole.law
+            u_cmd = law.update(meas)
+            f_hat, _, _, w_hat = law.signal_values()   # SIGNAL_NAMES order
+        else:
+            u_cmd = np.zeros(nsim)
+            f_hat = np.zeros(nsim)
+            w_hat = np.zeros(nsim)
+            for sub in subs:
                 sm, ix = sub.meas, sub.idx
                 for name in _MEAS_FIELDS:
                     setattr(sm, name, getattr(meas, name)[ix])
@@ -237,47 +246,41 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
             ctrl[:] = (u_cmd / split)[:, None]
         else:
             ctrl[:, motor_ids] = (u_cmd / split)[:, None]
-        ids = None if alive.all() else np.flatnonzero(alive)
         for i in range(substeps):
             qfa[:, ir] = stribeck_passive(qvel[:, ir], s1, beta)
             if inputs is not None:
                 rec_qfa[k, i] = qfa
                 rec_ctrl[k] = ctrl
             if ids is None:
-                b.step()
+                step()
             else:
-                b.step(ids)
+                step(ids)
             if i == 0:
-                f_true = applied_friction(qfc[:, ir], qfd[:, ir], qfa[:, ir])
-                c_true = -qfc[:, isl]
-                u_app = qfact[:, ir].copy()
+                r_f[k] = applied_friction(qfc[:, ir], qfd[:, ir], qfa[:, ir])
+                r_c[k] = -qfc[:, isl]
+                r_u[k] = qfact[:, ir]
         u_last = u_cmd
-        wcounts = b.warning[..., 1]
-        if int(wcounts.sum()) != zero_total:   # some simulation raised a warning this step
-            warn = wcounts.sum(axis=1)
-            newly = alive & (warn != zero_w)
-            zero_w = np.where(newly, warn, zero_w)
-            zero_total = int(zero_w.sum())
+        r_load[k] = th_load
+        r_ucmd[k] = u_cmd
+        r_dth[k] = dth
+        r_fh[k] = f_hat
+        r_wh[k] = w_hat
+        if warning.tobytes() != no_new_warning:   # some simulation raised a warning this step
+            warn = warning[..., 1].sum(axis=1)
+            newly = alive & (warn != seen_w)
+            seen_w = np.where(newly, warn, seen_w)
             for j in np.flatnonzero(newly):
                 stop_step[j] = k
-                reasons[int(j)] = _warning_text(b.warning[j])
+                reasons[int(j)] = _warning_text(warning[j])
             alive &= ~newly
-        row = rec
-        row["time"][k] = t
-        row["error"][k] = th_load - th_ref[k]
-        row["u_command"][k] = u_cmd
-        row["u"][k] = u_app
-        row["friction_true"][k] = f_true
-        row["torque_transmitted"][k] = c_true
-        row["delta_theta"][k] = dth
-        row["friction_hat"][k] = f_hat
-        row["w_hat"][k] = w_hat
-        if not subs[0].whole:
-            u_cmd = u_cmd.copy()    # the next step's u_last must not alias the array written in place
+            no_new_warning = warning.tobytes()
+            if not alive.any():
+                break
+            ids = np.flatnonzero(alive)
         if k % 500 == 0:
             progress(k, n)
-        if not alive.any():
-            break
+    rec["time"] = np.repeat(times[:, None], nsim, axis=1)
+    rec["error"] = rec.pop("theta_load") - th_ref
     wall = _time.perf_counter() - wall0
     timing["loop_s"] += wall
     results = []

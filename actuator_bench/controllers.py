@@ -34,6 +34,8 @@ from __future__ import annotations
 
 from typing import Any, Callable, Protocol, Sequence
 
+import numpy as np
+
 from .laws import tustin_friction
 from .observers import DeadZoneObserver, FrictionObserver, TransmittedTorqueObserver
 from .ops import FLOAT, Batchable
@@ -132,6 +134,19 @@ def make_batch_controller(scenarios: Sequence[Scenario]) -> Controller:
     return stack([make_controller(sc) for sc in scenarios])
 
 
+def _derive_pd(c: Any) -> None:
+    """The derived values of the PD + feed-forward part (:func:`_pd_ff`) of a controller with kp, inertia."""
+    c._neg_kp = -c.kp   # (-Kp)*e is -Kp*e exactly; negated once, not every period
+    # the I*theta_dd_d term is computed only when some element has it (x + 0*a is x)
+    c._ff = bool(np.any(np.asarray(c.inertia) != 0.0))
+
+
+def _pd_ff(c: Any, e: Any, e_dot: Any, alpha_ref: Any) -> Any:
+    """-Kp*e - Kd*e_dot + I*theta_dd_d of eq (42) [N*m] (the I term only where :func:`_derive_pd` found one)."""
+    u = c._neg_kp * e - c.kd * e_dot
+    return u + c.inertia * alpha_ref if c._ff else u
+
+
 class PD(_Base):
     """Eq (42) without F_hat and w_hat: U = -Kp*e - Kd*e_dot + I*theta_dd_d, e = theta - theta_d.
 
@@ -139,7 +154,8 @@ class PD(_Base):
     reference velocity. ``I*theta_dd_d`` is on when ``controller.acceleration_feedforward``.
     """
 
-    __slots__ = ("kp", "kd", "inertia", "e", "u", "_zero")
+    __slots__ = ("kp", "kd", "inertia", "e", "u", "_zero", "_neg_kp", "_ff")
+    _DERIVED = ("_neg_kp", "_ff")
 
     def __init__(self, kp: float, kd: float, inertia: float, feedforward: bool) -> None:
         self.op = FLOAT
@@ -149,12 +165,16 @@ class PD(_Base):
         self.e = 0.0
         self.u = 0.0
         self._zero = 0.0   # the signals it does not have (an array of zeros in a batch)
+        self._derive()
+
+    def _derive(self) -> None:
+        _derive_pd(self)
 
     def update(self, meas: Measurement) -> Any:
         e = meas.theta_load - meas.theta_ref
         e_dot = meas.omega_load - meas.omega_ref
         self.e = e
-        self.u = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref
+        self.u = _pd_ff(self, e, e_dot, meas.alpha_ref)
         return self.u
 
     def signal_values(self) -> tuple[Any, ...]:
@@ -193,8 +213,9 @@ class Eq42(_Base):
 
     __slots__ = ("kp", "kd", "inertia", "use_f", "use_w", "gear", "dt", "sign_source", "viscous_source",
                  "dz_gap", "deadband", "w_hat_sign", "fo", "dz", "tt", "e", "u", "f_hat", "w_hat",
-                 "_sign_code", "_visc_ref")
+                 "_sign_code", "_visc_ref", "_neg_kp", "_ff", "_f_one", "_w_any")
     _STRUCT = ("sign_source", "viscous_source", "dz_gap", "_sign_code", "_visc_ref")
+    _DERIVED = ("_neg_kp", "_ff", "_f_one", "_w_any")
 
     def __init__(self, sc: Scenario, *, sign_source: str = "measured", viscous_source: str = "measured",
                  dz_excitation: str = "error", w_hat_sign: float = 1.0, keep_correction: bool = False,
@@ -233,6 +254,14 @@ class Eq42(_Base):
         self.u = 0.0
         self.f_hat = 0.0
         self.w_hat = 0.0
+        self._derive()
+
+    def _derive(self) -> None:
+        _derive_pd(self)
+        # use_f, use_w in {0.0, 1.0}: x + 1.0*f is x + f, and x - 0.0*w is x (w finite), so the
+        # multiplications are skipped where every element allows it
+        self._f_one = bool(np.all(np.asarray(self.use_f) == 1.0))
+        self._w_any = bool(np.any(np.asarray(self.use_w) != 0.0))
 
     def update(self, meas: Measurement) -> Any:
         theta = meas.theta_load
@@ -261,8 +290,10 @@ class Eq42(_Base):
         w_hat = self.w_hat_sign * self.tt.update(dth, w_meas - meas.omega_motor / gear, j_hat, dt)
         self.f_hat = f_hat
         self.w_hat = w_hat
-        # use_f, use_w in {0.0, 1.0}: x + 1.0*f = x + f and x + 0.0*f = x exactly (f finite)
-        u = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref + self.use_f * f_hat - self.use_w * w_hat
+        u = _pd_ff(self, e, e_dot, meas.alpha_ref)
+        u = u + f_hat if self._f_one else u + self.use_f * f_hat
+        if self._w_any:
+            u = u - self.use_w * w_hat
         self.u = u
         return u
 

@@ -257,7 +257,8 @@ class TransmittedTorqueObserver(Batchable):
     (-21.3372, -1.0)
     """
 
-    __slots__ = ("K", "gamma", "mode", "w_hat")
+    __slots__ = ("K", "gamma", "mode", "w_hat", "_neg_gamma")
+    _DERIVED = ("_neg_gamma",)
 
     def __init__(self, stiffness: float, gamma: float) -> None:
         self.op = FLOAT
@@ -265,6 +266,10 @@ class TransmittedTorqueObserver(Batchable):
         self.gamma = gamma
         self.mode = 1.0
         self.w_hat = 0.0
+        self._derive()
+
+    def _derive(self) -> None:
+        self._neg_gamma = -self.gamma   # (-gamma)*x is -gamma*x exactly: negated once, not every period
 
     def update(self, delta_theta: Any, delta_omega: Any, j_hat: Any, dt: Any) -> Any:
         """Return w_hat [N*m] for the measured ``delta_theta`` [rad], ``delta_omega`` [rad/s] and ``j_hat`` [rad].
@@ -276,6 +281,6 @@ class TransmittedTorqueObserver(Batchable):
         mode = op.sign_or(delta_theta * delta_omega, self.mode)
         self.mode = mode
         # eq (25); eq (34) is its negation: times mode = +-1 (exact)
-        w = self.K * j_hat * (op.exp(-self.gamma * abs(delta_theta)) - 1.0) * op.sign(delta_theta)
+        w = self.K * j_hat * (op.exp(self._neg_gamma * abs(delta_theta)) - 1.0) * op.sign(delta_theta)
         self.w_hat = w * mode
         return self.w_hat

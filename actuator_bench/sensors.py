@@ -66,7 +66,7 @@ def nearest_count(theta, q):
 class _Channel:
     """One encoder and its velocity estimator; fields are floats (one run) or (nsim,) arrays (batch)."""
 
-    __slots__ = ("cpr", "q", "noise", "prev", "vel", "alpha", "first", "batch", "has_noise", "has_q")
+    __slots__ = ("cpr", "q", "noise", "prev", "vel", "alpha", "first", "batch", "has_noise", "has_q", "all_q")
 
     def __init__(self, enc: Encoder, noise: np.ndarray, alpha: float) -> None:
         self.cpr = enc.counts_per_rev
@@ -79,6 +79,7 @@ class _Channel:
         self.batch = False
         self.has_noise = enc.noise_std > 0
         self.has_q = enc.counts_per_rev > 0
+        self.all_q = self.has_q
 
     @classmethod
     def stacked(cls, chans: list["_Channel"]) -> "_Channel":
@@ -95,6 +96,7 @@ class _Channel:
         # structural: skip the work no simulation needs (a run without noise adds no zeros, either)
         ch.has_noise = any(c.has_noise for c in chans)
         ch.has_q = any(c.has_q for c in chans)
+        ch.all_q = all(c.has_q for c in chans)   # then where(cpr > 0, ...) is the rounding everywhere
         return ch
 
     def read(self, k: int, theta_true, T: float):
@@ -103,7 +105,7 @@ class _Channel:
         q = self.q
         if not self.has_q:
             y = theta
-        elif self.batch:
+        elif self.batch and not self.all_q:
             y = np.where(self.cpr > 0, nearest_count(theta, q), theta)
         else:
             y = nearest_count(theta, q)

@@ -97,7 +97,7 @@ def replay_batch(models: list, inputs: dict, substeps: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--kind", default=None, help="controller.kind (default: the scenario's)")
     ap.add_argument("--sweep-n", type=int, default=64, help="variants of the sweep benchmark (0: skip)")
     ap.add_argument("--sweep-kind", default="paper_smooth", help="controller.kind of the sweep variants")
