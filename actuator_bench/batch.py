@@ -5,8 +5,9 @@ Scenarios that share a model structure, a time base and a controller kind run to
 control step the loop is the single run's loop (``actuator_bench.runner``) with every scalar
 replaced by an ``(nsim,)`` array: the encoders (:class:`~actuator_bench.sensors.SensorBank` with
 arrays), the controller (:func:`actuator_bench.controllers.stack` of the variants' controllers),
-the torque split, the Stribeck term of the plant (:func:`actuator_bench.laws.stribeck_passive`)
-each physics substep, and the forces of the first substep. MuJoCo's batch is bit-identical to a
+the torque split, and the forces of the first substep. The Stribeck term of the plant is MuJoCo's
+native passive callback (:mod:`actuator_bench.passive`), run by the batch's threads, so a control
+period is one ``Batch.step(nstep=substeps)`` call. MuJoCo's batch is bit-identical to a
 loop over ``MjData``; the laws are one implementation for floats and arrays with the same
 operations in the same order; so each variant's traces, and hence its metrics, are the same bits
 as ``run`` of that variant alone (tested).
@@ -35,7 +36,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from .controllers import make_controller, stack
-from .laws import nonlinear_transmitted_torque, stribeck_passive
+from .laws import nonlinear_transmitted_torque
 from .metrics import run_metrics
 from .model import build_model
 from .plant import applied_friction
@@ -88,7 +89,7 @@ def run_batch(scenarios: Sequence[Scenario], nthread: int | None = None,
 
     ``timing``, if given, receives ``build_s`` (model builds) and ``loop_s`` (the stepping loops) [s].
     ``inputs``, if given (benchmarks: one group only), receives the applied ``ctrl`` (n_control x nsim
-    x nu) and ``qfrc_applied`` (n_control x substeps x nsim x nv) so the physics can be replayed bare.
+    x nu) so the physics can be replayed bare.
     """
     timing = timing if timing is not None else {}
     timing.setdefault("build_s", 0.0)
@@ -170,13 +171,10 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
     b = mjbatch.Batch(builts[0].model, nsim=nsim, nthread=nthread or 0) if nthread else mjbatch.Batch(builts[0].model, nsim=nsim)
     b.set_models([x.model for x in builts])
     m0 = builts[0].model
-    ir = builts[0].dof_reducer
-    isl = builts[0].dof_slack
     qr = int(m0.jnt_qposadr[m0.joint("reducer").id])
     qs = int(m0.jnt_qposadr[m0.joint("slack").id])
     motor_ids = np.array(builts[0].motor_ids)
-    qpos, qvel, ctrl, qfa = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("qfrc_applied")
-    qfc, qfd, qfact = b.bind("qfrc_constraint"), b.bind("qfrc_damper"), b.bind("qfrc_actuator")
+    qpos, ctrl, ud = b.bind("qpos"), b.bind("ctrl"), b.bind("userdata")
 
     times = np.arange(n) * T
     refs = [reference_arrays(sc.reference, times) for sc in scs]
@@ -191,8 +189,6 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
             for ix in kinds.values()]
     gear = np.array([sc.plant.gear_ratio for sc in scs])
     split = gear * np.array([float(sc.plant.motors.count) for sc in scs])
-    s1 = np.array([sc.plant.friction.stiction for sc in scs])
-    beta = np.array([sc.plant.friction.stribeck for sc in scs])
 
     # per step: one row of each (n, nsim) array; "time" and "error" are filled after the loop from
     # the same values (error = theta_load - theta_ref, the subtraction the single run does)
@@ -210,7 +206,6 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
     all_motors = motor_ids.tolist() == list(range(m0.nu))
     if inputs is not None:
         inputs["ctrl"] = rec_ctrl = np.zeros((n, nsim, m0.nu))
-        inputs["qfrc_applied"] = rec_qfa = np.zeros((n, substeps, nsim, m0.nv))
     ids = None
     step = b.step
     sample = sensors.sample
@@ -246,19 +241,18 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
             ctrl[:] = (u_cmd / split)[:, None]
         else:
             ctrl[:, motor_ids] = (u_cmd / split)[:, None]
-        for i in range(substeps):
-            qfa[:, ir] = stribeck_passive(qvel[:, ir], s1, beta)
-            if inputs is not None:
-                rec_qfa[k, i] = qfa
-                rec_ctrl[k] = ctrl
-            if ids is None:
-                step()
-            else:
-                step(ids)
-            if i == 0:
-                r_f[k] = applied_friction(qfc[:, ir], qfd[:, ir], qfa[:, ir])
-                r_c[k] = -qfc[:, isl]
-                r_u[k] = qfact[:, ir]
+        if inputs is not None:
+            rec_ctrl[k] = ctrl
+        # one call per control period: the Stribeck term is the native passive callback, and the
+        # sensor callback records the first substep's forces into userdata when the flag is set
+        ud[:, 0] = 1.0
+        if ids is None:
+            step(nstep=substeps)
+        else:
+            step(ids, nstep=substeps)
+        r_f[k] = applied_friction(ud[:, 1], ud[:, 2])
+        r_c[k] = -ud[:, 3]
+        r_u[k] = ud[:, 4]
         u_last = u_cmd
         r_load[k] = th_load
         r_ucmd[k] = u_cmd

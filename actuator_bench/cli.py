@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .errors import ScenarioError, SimulationDiverged
+from .passive import NativeBuildError
 from .scenario import Scenario, builtin_names, load_scenario
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3
@@ -111,6 +112,10 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--json", action="store_true", help="print the full result as JSON")
     a.add_argument("--dtheta-dot-range", default=None, metavar="LO,HI",
                    help="|d(delta_theta)/dt| range [rad/s] (default: what a run of the scenario visits)")
+
+    bn = sub.add_parser("bench", add_help=False,
+                        help="speed against bare MuJoCo (single run and sweep); `actuator-bench bench --help`")
+    bn.add_argument("bench_args", nargs=argparse.REMAINDER)
 
     pr = sub.add_parser("probe", help="measure friction or backlash through the physics")
     pr.add_argument("what", choices=("friction", "backlash"))
@@ -341,6 +346,15 @@ def _cmd_probe(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["bench"]:   # its own options (actuator_bench/bench.py), passed through whole
+        from .bench import main as bench_main
+
+        try:
+            return bench_main(argv[1:])
+        except NativeBuildError as exc:
+            sys.stderr.write(f"{exc}\n")
+            return EXIT_BAD_INPUT
     args = _parser().parse_args(argv)
     try:
         if args.command == "run":
@@ -355,6 +369,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_sweep(args)
         if args.command == "figures":
             return _cmd_figures(args)
+    except NativeBuildError as exc:
+        sys.stderr.write(f"{exc}\n")
+        return EXIT_BAD_INPUT
     except ScenarioError as exc:
         sys.stderr.write(f"actuator-bench: error: {exc}\n")
         return EXIT_BAD_INPUT

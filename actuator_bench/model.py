@@ -35,6 +35,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
+from . import passive
 from .scenario import Scenario
 
 Variant = Literal["run", "friction_probe", "backlash_probe"]
@@ -180,6 +181,7 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
     """Compile the actuator for scenario ``sc`` (and probe ``variant``), with K calibrated."""
     spec = mujoco.MjSpec.from_file(str(model_path()))
     _apply_scenario(spec, sc)
+    passive.add_to_spec(spec)
     bl = sc.plant.backlash
 
     def compile_with(solref: tuple[float, float]) -> mujoco.MjModel:
@@ -204,6 +206,9 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
         except KeyError:
             return -1
 
+    # the Stribeck term of eq (2) and the first-substep force record: native callbacks (passive.py)
+    passive.configure(m, dof("reducer"), dof("slack"), sc.plant.friction.stiction, sc.plant.friction.stribeck)
+    passive.install()
     motor_ids = tuple(m.actuator(f"motor_{i}").id for i in range(1, sc.plant.motors.count + 1))
     probe = {"friction_probe": "probe_velocity", "backlash_probe": "probe_position"}.get(variant)
     return BuiltModel(

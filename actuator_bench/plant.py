@@ -30,16 +30,15 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from .laws import stribeck_passive
 from .model import BuiltModel
 from .scenario import Scenario
 
 
-def applied_friction(constraint: Any, damper: Any, passive: Any) -> Any:
-    """F of eq (2) as the physics applied it [N*m]: the frictionloss constraint force, the joint damper
-    and the passive Stribeck term on the reducer dof, negated (positive when opposing positive motion).
-    Floats (one run) or arrays (a batch)."""
-    return -(constraint + damper + passive)
+def applied_friction(constraint: Any, passive: Any) -> Any:
+    """F of eq (2) as the physics applied it [N*m]: the frictionloss constraint force and the passive
+    force (joint damper + the Stribeck term of :mod:`actuator_bench.passive`) on the reducer dof,
+    negated (positive when opposing positive motion). Floats (one run) or arrays (a batch)."""
+    return -(constraint + passive)
 
 
 class Plant:
@@ -65,13 +64,11 @@ class Plant:
         self._all_motors = ids == list(range(self.m.nu))
         # live views of MjData arrays, resolved once
         self._qpos, self._qvel = self.d.qpos, self.d.qvel
-        self._qfrc_applied, self._qfrc_constraint = self.d.qfrc_applied, self.d.qfrc_constraint
-        self._qfrc_damper, self._qfrc_actuator = self.d.qfrc_damper, self.d.qfrc_actuator
+        self._ud = self.d.userdata
         # forces computed at the start of the last control period (state at t_k)
         self.friction_true = 0.0
         self.torque_transmitted = 0.0
         self.u_applied = 0.0
-        self.stribeck_torque = 0.0
 
     # ---------------------------------------------------------------- commands
     def set_command(self, u_output: float) -> None:
@@ -86,28 +83,22 @@ class Plant:
 
     # ---------------------------------------------------------------- stepping
     def advance(self) -> None:
-        """One control period: ``substeps`` physics steps with the Stribeck term updated each step.
+        """One control period: ``substeps`` physics steps in one ``mj_step`` call (the Stribeck term is
+        the native passive callback, :mod:`actuator_bench.passive`).
 
         The forces recorded (``friction_true``, ``torque_transmitted``, ``u_applied``) are those of
-        the first substep, which MuJoCo computed from the state at the start of the period.
+        the first substep, which MuJoCo computed from the state at the start of the period; the
+        sensor callback copies them into ``userdata`` when the flag is set.
         """
-        m, d, ir = self.m, self.d, self.ir
-        qvel, qfrc_applied = self._qvel, self._qfrc_applied
-        s1, beta = self.stiction, self.stribeck
-        stri = stribeck_passive(qvel.item(ir), s1, beta)
-        qfrc_applied[ir] = stri
-        mujoco.mj_step(m, d)
-        self.stribeck_torque = stri
-        self.friction_true = applied_friction(self._qfrc_constraint.item(ir), self._qfrc_damper.item(ir), stri)
-        self.torque_transmitted = -self._qfrc_constraint.item(self.isl)
-        self.u_applied = self._qfrc_actuator.item(ir)
-        for _ in range(self.substeps - 1):
-            qfrc_applied[ir] = stribeck_passive(qvel.item(ir), s1, beta)
-            mujoco.mj_step(m, d)
+        ud = self._ud
+        ud[0] = 1.0
+        mujoco.mj_step(self.m, self.d, self.substeps)
+        self.friction_true = applied_friction(ud.item(1), ud.item(2))
+        self.torque_transmitted = -ud.item(3)
+        self.u_applied = ud.item(4)
 
     def step_physics(self) -> None:
-        """One physics step (probes): the Stribeck term applied, no force bookkeeping."""
-        self.d.qfrc_applied[self.ir] = stribeck_passive(self.d.qvel[self.ir], self.stiction, self.stribeck)
+        """One physics step (probes): the Stribeck term is applied by the passive callback."""
         mujoco.mj_step(self.m, self.d)
 
     # ---------------------------------------------------------------- truth

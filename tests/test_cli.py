@@ -166,3 +166,15 @@ def test_figures_command_and_flag_write_the_paper_figures(tmp_path):
                      "fig10_transmitted_torque.png", "fig11_deadzone_friction.png", "fig14_friction_velocity.png"]
     r = cli("figures", str(tmp_path / "nope"))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_bench_prints_the_ratios_as_json():
+    # a tiny sweep so the test is quick; the figures are measured, so only their sanity is checked:
+    # a loop that does the bare replay's physics plus sensors and laws cannot beat it by 2x
+    p = subprocess.run([sys.executable, "-m", "actuator_bench", "bench", "--json", "--repeat", "1",
+                        "--sweep-n", "2", "--sweep-duration", "0.2"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    for key in ("single_vs_bare", "sweep_vs_bare", "paper_run_wall_s"):
+        assert np.isfinite(out[key]) and out[key] > 0, key
+    assert out["single_vs_bare"] > 0.5 and out["sweep_variants"] == 2

@@ -72,7 +72,7 @@ def test_controller_sees_measurements_only():
             super().advance()
             self.friction_true = float("nan")
             self.torque_transmitted = float("nan")
-            self.stribeck_torque = float("nan")
+            self.u_applied = float("nan")
 
     sc = load_scenario("paper_experiment", ["sim.duration=0.5", "metrics.settle=0", "controller.kind=paper_smooth"])
     clean = run_scenario(sc).traces
