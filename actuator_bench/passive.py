@@ -45,6 +45,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +67,7 @@ NUSERDATA = len(USERDATA)
 _SOURCE = Path(__file__).resolve().parent / "csrc" / "passive.c"
 _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 _INSTALLED: dict[str, Any] = {}
+_LOCK = threading.Lock()   # sweeps build models on several threads at once
 
 
 class NativeBuildError(RuntimeError):
@@ -117,6 +119,11 @@ def install() -> ctypes.CDLL:
 
     Idempotent; re-installs them if something else replaced them since.
     """
+    with _LOCK:
+        return _install()
+
+
+def _install() -> ctypes.CDLL:
     lib = _INSTALLED.get("lib")
     if lib is None:
         path = library_path()

@@ -1,8 +1,9 @@
-"""The plant: one MjData stepped one control period at a time; passive Stribeck term; truth.
+"""The plant: one MjData stepped one control period at a time; truth.
 
-The plant owns the physics. Each physics substep it applies the continuous Stribeck part of eq (2)
-as a generalized force on the reducer joint (MuJoCo's frictionloss and damping carry the breakaway
-and viscous parts). It splits an output-shaft torque command evenly over the motors (each motor's
+The plant owns the physics. The continuous Stribeck part of eq (2) is a generalized force on the
+reducer joint applied every physics substep by the native passive callback of
+:mod:`actuator_bench.passive` (MuJoCo's frictionloss and damping carry the breakaway and viscous
+parts), so a control period is one ``mj_step(m, d, substeps)`` call. It splits an output-shaft torque command evenly over the motors (each motor's
 control is its motor-side torque, clipped by MuJoCo at its ``ctrlrange``) and reads the true signals
 from what MuJoCo computed. Nothing here reaches the controller except through the sensors.
 
@@ -30,6 +31,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from . import passive
 from .model import BuiltModel
 from .scenario import Scenario
 
@@ -45,6 +47,7 @@ class Plant:
     """Steps the actuator; all angles [rad], velocities [rad/s], torques [N*m] output side."""
 
     def __init__(self, built: BuiltModel, sc: Scenario) -> None:
+        passive.install()   # the model's Stribeck term (again, should something have replaced it)
         self.built = built
         self.m = built.model
         self.d = mujoco.MjData(self.m)

@@ -12,7 +12,10 @@
   Friction of eq (2) acts on joint "reducer" (the gear side of the backlash):
     frictionloss = alpha0 + alpha1 (breakaway, a constraint: it holds without creep, with noslip),
     damping      = alpha2 (viscous, integrated implicitly),
-    and a passive Stribeck term -alpha1*(1 - exp(-beta*|w|))*sign(w) applied by actuator_bench.plant.
+    and a passive Stribeck term -alpha1*(1 - exp(-beta*|w|))*sign(w): a native mjcb_passive callback
+    (actuator_bench/csrc/passive.c, installed by actuator_bench.passive, which also adds the custom
+    numerics, userdata and user sensor it reads to the spec). Without that callback installed (e.g.
+    in MuJoCo's own viewer) this model has no Stribeck term.
   Numbers below are placeholders of the built-in paper_simulation scenario; actuator_bench.model
   overwrites every one of them from the scenario with mujoco.MjSpec and calibrates the limit stiffness.
   Units: SI, angles in radians (compiler angle="radian").

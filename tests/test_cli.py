@@ -178,3 +178,15 @@ def test_bench_prints_the_ratios_as_json():
     for key in ("single_vs_bare", "sweep_vs_bare", "paper_run_wall_s"):
         assert np.isfinite(out[key]) and out[key] > 0, key
     assert out["single_vs_bare"] > 0.5 and out["sweep_variants"] == 2
+
+
+def test_no_c_compiler_exits_2_with_one_line(tmp_path):
+    import os
+
+    env = dict(os.environ, ACTUATOR_BENCH_CACHE=str(tmp_path / "cache"), CC="no-such-cc-xyz")
+    p = subprocess.run([sys.executable, "-m", "actuator_bench", "run", "paper_simulation", "--set", "sim.duration=0.1",
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120, env=env)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "C compiler" in lines[0] and "no-such-cc-xyz" in lines[0]
+    assert "Traceback" not in p.stderr

@@ -24,6 +24,7 @@ def test_wheel_ships_the_mjcf_and_an_installed_copy_uses_it(tmp_path):
     with zipfile.ZipFile(whl) as z:
         assert "actuator_bench/models/actuator.xml" in z.namelist()
         assert "actuator_bench/scenarios/paper_simulation.yaml" in z.namelist()
+        assert "actuator_bench/csrc/passive.c" in z.namelist()   # the native callback is built from it
     target = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(whl)],
                    check=True, capture_output=True, timeout=300)
