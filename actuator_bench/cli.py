@@ -164,12 +164,13 @@ def _status(args: argparse.Namespace, status: int) -> int:
 
 
 def _sinks(args: argparse.Namespace, modes: frozenset[str], url: str | None, out: Path, name: str,
-           recording_id: str | None = None) -> list:
+           recording_id: str | None = None, block_on_finish: bool = True) -> list:
     if not modes:
         return []
     from .sinks.rerun_sink import RerunSink
 
-    sink = RerunSink(modes, out, connect_url=url, recording_name=name, recording_id=recording_id)
+    sink = RerunSink(modes, out, connect_url=url, recording_name=name, recording_id=recording_id,
+                     block_on_finish=block_on_finish)
     args.__dict__.setdefault("_sinks", []).append(sink)
     return [sink]
 
@@ -189,7 +190,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     modes, url = _rerun_setup(args)
     out = args.out or Path("runs") / sc.name
     bar = Progress(f"run {sc.name}")
-    sinks = _sinks(args, modes, url, out, sc.name)
+    # the recording's final flush (in the rerun worker) overlaps the writing of the run's files
+    sinks = _sinks(args, modes, url, out, sc.name, block_on_finish=False)
     try:
         res = run_scenario(sc, progress=bar, observers=sinks)
     finally:
@@ -199,6 +201,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from .sinks import write_figures
 
         write_figures(out)
+    for sink in sinks:
+        sink.wait()
     m = res.metrics
     if res.diverged is not None:
         sys.stderr.write(f"actuator-bench: {res.diverged}; kept {m['control_steps']} samples in {out}\n")

@@ -3,17 +3,19 @@
 
 The scenario (default: the built-in ``paper_simulation``) is simulated ``repeat`` times without a
 sink and ``repeat`` times with a :class:`~actuator_bench.sinks.rerun_sink.RerunSink` in ``save``
-mode, alternately, each run writing its run directory as ``actuator-bench run`` does and each
-``save`` run including the wait for the recording's flush (the ``.rrd`` is complete when the run
-returns); a warm-up of each kind runs first (it starts the sink's worker process) and every timed
-run follows an untimed pause of ``settle`` seconds, so that no run pays for the previous one's
-background work. The ratio is min(save) / min(off); the target is <= 1.10. ``--inline`` runs the
-rerun calls in the run's thread (``RerunSink(background=False)``) instead of the worker process,
-to show what the worker saves.
+mode, alternately, each run writing its run directory as ``actuator-bench run`` does. Each
+``save`` run includes the wait for the recording's flush, which, as in the CLI, overlaps the
+writing of the run files: the ``.rrd`` is complete when the timed region ends. A warm-up of each
+kind runs first (it starts the sink's worker process) and every timed run follows an untimed pause
+of ``settle`` seconds, so that no run pays for the previous one's background work. The ratio is
+the median over the repeats of save_i / off_i (each save run against the off run just before it;
+``ratio_min`` = min(save) / min(off) is printed too); the target is <= 1.10. ``--inline`` runs
+the rerun calls in the run's thread (``RerunSink(background=False)``) instead of the worker
+process, to show what the worker saves.
 
 Usage::
 
-    python scripts/bench_rerun.py                 # 5 repeats of each, human-readable
+    python scripts/bench_rerun.py                 # 7 off/save pairs, human-readable
     python scripts/bench_rerun.py --repeat 5 --json
     python scripts/bench_rerun.py --set sim.duration=5 --set controller.kind=paper
 """
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 import tempfile
 import time
@@ -34,9 +37,14 @@ from actuator_bench.sinks.rerun_sink import RerunSink
 
 def _one(sc, out: Path, save: bool, sink_kwargs: dict | None = None) -> tuple[float, float]:
     t0 = time.perf_counter()
-    sink = RerunSink({"save"}, out, recording_name=sc.name, **(sink_kwargs or {})) if save else None
+    # as `actuator-bench run` does: the recording's final flush overlaps the writing of the run files,
+    # and the timed region ends when both are done (the .rrd complete)
+    kw = {"block_on_finish": False, **(sink_kwargs or {})}
+    sink = RerunSink({"save"}, out, recording_name=sc.name, **kw) if save else None
     res = run_scenario(sc, observers=[sink] if sink else [])
     write_run(res, out)
+    if sink is not None:
+        sink.wait()
     wall = time.perf_counter() - t0
     return wall, (sink.send_seconds if sink else 0.0)
 
@@ -72,7 +80,11 @@ def bench(scenario: str = "paper_simulation", overrides: list[str] | None = None
         "sink_s": in_sink,
         "off_min_s": min(off),
         "save_min_s": min(save),
-        "ratio": min(save) / min(off),
+        # each save run against the off run right before it; the median of those pairs (a shared
+        # VM has slow phases lasting minutes, which slow both members of a pair alike)
+        "ratio": statistics.median(s / o for s, o in zip(save, off)),
+        "ratio_pairs": [round(s / o, 3) for s, o in zip(save, off)],
+        "ratio_min": min(save) / min(off),
         "target": 1.10,
         "rrd_bytes": rrd_bytes,
     }
@@ -82,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="paper_simulation", help="built-in name or YAML path")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--repeat", type=int, default=5, help="repeats of each (min is taken)")
+    ap.add_argument("--repeat", type=int, default=7, help="pairs of off/save runs (the median ratio is taken)")
     ap.add_argument("--min-interval", type=float, default=None,
                     help="RerunSink.min_interval_s: wall seconds between sends (default: the sink's)")
     ap.add_argument("--no-3d", action="store_true", help="without the 3D poses (pose_rate_hz=0)")
@@ -101,12 +113,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(r, indent=2))
     else:
-        print(f"{r['scenario']}: {r['control_steps']} control steps, min of {r['repeat']}")
+        print(f"{r['scenario']}: {r['control_steps']} control steps, {r['repeat']} off/save pairs (best of each below)")
         print(f"  --rerun off : {r['off_min_s']:.3f} s")
         print(f"  --rerun save: {r['save_min_s']:.3f} s  ({'inline' if args.inline else 'worker process'}; "
               f"the run's thread inside the sink: {min(r['sink_s']):.3f} s, "
               f"recording {r['rrd_bytes'] / 1e6:.1f} MB)")
-        print(f"  ratio save/off = {r['ratio']:.3f}  (target <= {r['target']:.2f})")
+        print(f"  ratio save/off = {r['ratio']:.3f} median of the pairs {r['ratio_pairs']}; best/best "
+              f"{r['ratio_min']:.3f}  (target <= {r['target']:.2f})")
     return 0
 
 

@@ -245,3 +245,18 @@ def test_a_script_making_a_sink_at_top_level_runs_once(tmp_path):
     assert p.returncode == 0, p.stderr
     assert p.stdout.count("top-level ran") == 1 and "rows 200" in p.stdout
     assert (tmp_path / "out" / "recording.rrd").stat().st_size > 0
+
+
+def test_deferred_waits_in_any_order_get_their_own_answers(tmp_path):
+    # block_on_finish=False: finish queues the flush; wait() collects it, in whatever order
+    sc_a = load_scenario("paper_simulation", ["sim.duration=0.2"])
+    sc_b = load_scenario("paper_simulation", ["sim.duration=0.3"])
+    a = RerunSink({"save"}, tmp_path / "a", pose_rate_hz=0, block_on_finish=False)
+    b = RerunSink({"save"}, tmp_path / "b", pose_rate_hz=0, block_on_finish=False)
+    run_scenario(sc_a, observers=[a])
+    run_scenario(sc_b, observers=[b])
+    b.wait()
+    a.wait()
+    assert (a.error, b.error) == (None, None)
+    assert (a.rows_sent, b.rows_sent) == (200, 300)
+    assert _read_scalars(tmp_path / "b" / "recording.rrd")["/tracking/theta_ref"][0].size == 300

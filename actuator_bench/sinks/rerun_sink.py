@@ -718,6 +718,19 @@ class _InlineBackend:
         except Exception as exc:  # noqa: BLE001
             raise RerunModeError(_one_line(exc)) from None
 
+    def finish_start(self, rid: str, late: Mapping[str, np.ndarray], metrics_text: str) -> Any:
+        """Finish now (inline: nothing runs in the background); the ticket holds the outcome."""
+        try:
+            return ("ok", self.finish(rid, late, metrics_text))
+        except RerunModeError as exc:
+            return ("error", str(exc))
+
+    def finish_wait(self, ticket: Any, timeout: float = 300.0) -> int:
+        status, value = ticket
+        if status != "ok":
+            raise RerunModeError(value)
+        return int(value)
+
     def _fail(self, rid: str, exc: BaseException) -> None:
         self._failed[rid] = _one_line(exc)
         w = self._writers.pop(rid, None)
@@ -731,10 +744,15 @@ class _InlineBackend:
 def _worker_main(requests: Any, replies: Any) -> None:
     """The worker process: runs an :class:`_InlineBackend` on the requests, in order, until None.
     Requests with a sequence number (``serve``, ``finish``) get a ``(seq, "ok"|"error", value)`` reply."""
-    try:  # below the run's priority: on a busy machine the simulation keeps its core, the recording waits
-        os.nice(10)
+    # below the run's priority, for this thread and the ones rerun starts from it: the simulation
+    # keeps its core, the recording uses what is idle (SCHED_IDLE where Linux has it, else nice 19)
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     except (AttributeError, OSError):
-        pass
+        try:
+            os.nice(19)
+        except (AttributeError, OSError):
+            pass
     backend = _InlineBackend()
     while True:
         msg = requests.get()
@@ -795,6 +813,7 @@ class _WorkerBackend:
                                  name="actuator-bench-rerun", daemon=True)
         _start_without_main(self._proc)
         self._seq = 0
+        self._answers: dict[int, tuple[str, Any]] = {}
 
     def alive(self) -> bool:
         return self._proc.is_alive()
@@ -803,14 +822,16 @@ class _WorkerBackend:
     def pid(self) -> int | None:
         return self._proc.pid
 
-    def _call(self, op: str, *args: Any, timeout: float) -> Any:
+    def _post(self, op: str, *args: Any) -> int:
+        self._seq += 1
+        self._requests.put((op, self._seq, args))
+        return self._seq
+
+    def _wait(self, seq: int, op: str, timeout: float) -> Any:
         import queue
 
-        self._seq += 1
-        seq = self._seq
-        self._requests.put((op, seq, args))
         deadline = time.monotonic() + timeout
-        while True:
+        while seq not in self._answers:
             try:
                 got, status, value = self._replies.get(timeout=0.1)
             except queue.Empty:
@@ -820,14 +841,14 @@ class _WorkerBackend:
                 if time.monotonic() > deadline:
                     raise RerunModeError(f"the rerun worker did not answer {op!r} within {timeout:g} s") from None
                 continue
-            if got != seq:   # the late answer of a call that timed out
-                continue
-            if status != "ok":
-                raise RerunModeError(value)
-            return value
+            self._answers[got] = (status, value)   # answers come in request order, possibly for another sink
+        status, value = self._answers.pop(seq)
+        if status != "ok":
+            raise RerunModeError(value)
+        return value
 
     def serve(self, port: int, application_id: str) -> str:
-        return self._call("serve", port, application_id, timeout=60.0)
+        return self._wait(self._post("serve", port, application_id), "serve", 60.0)
 
     def start(self, rid: str, cfg: _WriterConfig, info: _RunInfo, model: Any, columns: tuple[str, ...]) -> None:
         self._requests.put(("start", None, (rid, cfg, info, model, columns)))
@@ -835,8 +856,12 @@ class _WorkerBackend:
     def send(self, rid: str, rows: np.ndarray, first_row: int) -> None:
         self._requests.put(("send", None, (rid, rows, first_row)))
 
-    def finish(self, rid: str, late: Mapping[str, np.ndarray], metrics_text: str) -> int:
-        return self._call("finish", rid, late, metrics_text, timeout=300.0)
+    def finish_start(self, rid: str, late: Mapping[str, np.ndarray], metrics_text: str) -> Any:
+        """Queue the finish; the worker flushes the recording while the caller goes on."""
+        return self._post("finish", rid, late, metrics_text)
+
+    def finish_wait(self, ticket: Any, timeout: float = 300.0) -> int:
+        return int(self._wait(ticket, "finish", timeout))
 
 
 _INLINE = _InlineBackend()
@@ -869,7 +894,9 @@ class RerunSink:
     ``print_fn``: where the ``serve`` URL and a failed recording are announced;
     ``background``: True (default) runs the rerun calls in a worker process shared by every sink
     of this process (started when the first sink is made), so the run's thread only hands over
-    numpy blocks; False runs them in the run's thread.
+    numpy blocks; False runs them in the run's thread;
+    ``block_on_finish``: True (default) makes ``finish`` wait for the recording's flush; with False
+    the caller calls :meth:`wait` later (the flush overlaps whatever it does in between).
 
     A recording that fails during the run (the viewer cannot be spawned, the worker died, ...)
     never stops the run: :attr:`error` gets the one-line reason, which is also printed.
@@ -880,7 +907,7 @@ class RerunSink:
                  recording_name: str | None = None, entity_prefix: str = "", serve_port: int = DEFAULT_PORT,
                  spawn_port: int = DEFAULT_PORT, pose_rate_hz: float = 30.0, min_interval_s: float = 0.05,
                  max_batch_rows: int = 10_000, print_fn: Callable[[str], None] | None = None,
-                 background: bool = True) -> None:
+                 background: bool = True, block_on_finish: bool = True) -> None:
         self.modes = frozenset(modes)
         unknown = sorted(self.modes - set(RERUN_MODES))
         if unknown or not self.modes:
@@ -900,6 +927,8 @@ class RerunSink:
         self.max_batch_rows = max_batch_rows
         self.print_fn = print_fn if print_fn is not None else (lambda s: print(s, file=sys.stderr, flush=True))
         self.background = background
+        self.block_on_finish = block_on_finish
+        self._ticket: Any = None
         self.served_url: str | None = None
         self.rows_sent = 0       # rows the recording received (known after finish)
         self.rows_handed = 0     # rows handed to the writer so far
@@ -984,8 +1013,21 @@ class RerunSink:
         needs = {x for d in _deferred_errors(self._columns) for x in _DERIVED[d][2:] if x}
         if late or needs:
             late.update({k: np.asarray(traces[k]) for k in needs | {"time"} if k in traces})
+        self._ticket = self._backend.finish_start(self.recording_id, late, text)
+        self.send_seconds += time.perf_counter() - t0
+        if self.block_on_finish:
+            self.wait()
+
+    def wait(self, timeout: float = 300.0) -> None:
+        """Wait until the recording is flushed and closed (``finish`` does it itself unless the sink
+        was made with ``block_on_finish=False``, for a caller that overlaps the flush with its own
+        work, e.g. the CLI writing traces.npz); sets :attr:`rows_sent`, or :attr:`error`."""
+        if self._ticket is None:
+            return
+        t0 = time.perf_counter()
+        ticket, self._ticket = self._ticket, None
         try:
-            self.rows_sent = self._backend.finish(self.recording_id, late, text)
+            self.rows_sent = self._backend.finish_wait(ticket, timeout)
         except RerunModeError as exc:
             self.error = str(exc)
             where = f" ({self.rrd_path} may be incomplete)" if self.rrd_path is not None else ""
