@@ -98,7 +98,14 @@ def library_path() -> Path:
     if lib.is_file():
         return lib
     cc = _compiler()
-    cache.mkdir(parents=True, exist_ok=True)
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+    except OSError:   # no writable home (CI sandboxes, read-only accounts): the temporary directory
+        cache = Path(tempfile.gettempdir()) / f"actuator_bench-{os.getuid()}"
+        cache.mkdir(parents=True, exist_ok=True)
+        lib = cache / lib.name
+        if lib.is_file():
+            return lib
     fd, tmp = tempfile.mkstemp(prefix=lib.stem + ".", suffix=suffix, dir=cache)
     os.close(fd)
     cmd = [cc, *_FLAGS, "-I", str(include), "-o", tmp, str(_SOURCE), "-lm"]

@@ -94,3 +94,11 @@ def test_the_library_is_built_once_and_reused(monkeypatch, tmp_path):
     stamp = first.stat().st_mtime_ns
     assert passive.library_path() == first and first.stat().st_mtime_ns == stamp
     assert [p.name for p in tmp_path.iterdir()] == [first.name]   # no temporary left behind
+
+
+def test_an_unwritable_cache_falls_back_to_the_temporary_directory(monkeypatch, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("ACTUATOR_BENCH_CACHE", str(blocker / "cache"))   # mkdir fails: a file is in the way
+    lib = passive.library_path()
+    assert lib.is_file() and lib.parent.name.startswith("actuator_bench-")
