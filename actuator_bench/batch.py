@@ -72,10 +72,10 @@ def group_key(sc: Scenario) -> tuple:
 class _Sub:
     """The simulations of one controller kind inside a Batch: indices, stacked law, sub-measurement."""
 
-    __slots__ = ("idx", "law", "meas", "whole")
+    __slots__ = ("idx", "law", "meas")
 
-    def __init__(self, idx: np.ndarray, law: Any, meas: Any, whole: bool) -> None:
-        self.idx, self.law, self.meas, self.whole = idx, law, meas, whole
+    def __init__(self, idx: np.ndarray, law: Any, meas: Any) -> None:
+        self.idx, self.law, self.meas = idx, law, meas
 
 
 _MEAS_FIELDS = ("theta_load", "theta_motor", "omega_load", "omega_motor", "theta_ref", "omega_ref",
@@ -185,7 +185,7 @@ def _run_group(scs: list[Scenario], nthread: int | None, progress: Callable[[int
     kinds: dict[str, list[int]] = {}
     for j, sc in enumerate(scs):
         kinds.setdefault(sc.controller.kind, []).append(j)
-    subs = [_Sub(np.array(ix), stack([make_controller(scs[j]) for j in ix]), Measurement(), len(ix) == nsim)
+    subs = [_Sub(np.array(ix), stack([make_controller(scs[j]) for j in ix]), Measurement())
             for ix in kinds.values()]
     gear = np.array([sc.plant.gear_ratio for sc in scs])
     split = gear * np.array([float(sc.plant.motors.count) for sc in scs])

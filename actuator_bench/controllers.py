@@ -345,7 +345,8 @@ class CoulombFF(_Base):
     ``use_f`` = 1.0/0.0 from ``controller.use_friction_hat``.
     """
 
-    __slots__ = ("kp", "kd", "inertia", "a0", "a1", "a2", "beta", "use_f", "f_hat", "u", "_zero")
+    __slots__ = ("kp", "kd", "inertia", "a0", "a1", "a2", "beta", "use_f", "f_hat", "u", "_zero", "_neg_kp", "_ff")
+    _DERIVED = ("_neg_kp", "_ff")
 
     def __init__(self, sc: Scenario) -> None:
         c = sc.controller
@@ -362,12 +363,16 @@ class CoulombFF(_Base):
         self.f_hat = 0.0
         self.u = 0.0
         self._zero = 0.0
+        self._derive()
+
+    def _derive(self) -> None:
+        _derive_pd(self)
 
     def update(self, meas: Measurement) -> Any:
         e = meas.theta_load - meas.theta_ref
         e_dot = meas.omega_load - meas.omega_ref
         self.f_hat = tustin_friction(meas.omega_ref, self.a0, self.a1, self.a2, self.beta) * self.use_f
-        self.u = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref + self.f_hat
+        self.u = _pd_ff(self, e, e_dot, meas.alpha_ref) + self.f_hat
         return self.u
 
     def signal_values(self) -> tuple[Any, ...]:
@@ -406,7 +411,8 @@ class PID(_Base):
     The controller's Kp/Kd keys are not used by this variant (they are the paper's PD gains).
     """
 
-    __slots__ = ("kp", "ki", "kd", "inertia", "limit", "dt", "integral", "u", "_zero")
+    __slots__ = ("kp", "ki", "kd", "inertia", "limit", "dt", "integral", "u", "_zero", "_neg_kp", "_ff")
+    _DERIVED = ("_neg_kp", "_ff")
 
     def __init__(self, kp: float, ki: float, kd: float, inertia: float, limit: float, dt: float) -> None:
         self.op = FLOAT
@@ -417,11 +423,15 @@ class PID(_Base):
         self.integral = 0.0
         self.u = 0.0
         self._zero = 0.0
+        self._derive()
+
+    def _derive(self) -> None:
+        _derive_pd(self)
 
     def update(self, meas: Measurement) -> Any:
         e = meas.theta_load - meas.theta_ref
         e_dot = meas.omega_load - meas.omega_ref
-        u_free = -self.kp * e - self.kd * e_dot + self.inertia * meas.alpha_ref
+        u_free = _pd_ff(self, e, e_dot, meas.alpha_ref)
         step = e * self.dt
         integral = self.integral
         u = u_free - self.ki * (integral + step)

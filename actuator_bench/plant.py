@@ -54,8 +54,6 @@ class Plant:
         self.substeps = sc.sim.substeps
         self.gear = sc.plant.gear_ratio
         self.n_motors = sc.plant.motors.count
-        self.stiction = sc.plant.friction.stiction
-        self.stribeck = sc.plant.friction.stribeck
         self.ir = built.dof_reducer
         self.isl = built.dof_slack
         self.qr = int(self.m.jnt_qposadr[self.m.joint("reducer").id])

@@ -931,7 +931,6 @@ class RerunSink:
         self._ticket: Any = None
         self.served_url: str | None = None
         self.rows_sent = 0       # rows the recording received (known after finish)
-        self.rows_handed = 0     # rows handed to the writer so far
         self.send_seconds = 0.0  # wall time of the run's thread inside start/chunk/finish
         self.error: str | None = None
         self._started = False
@@ -998,7 +997,6 @@ class RerunSink:
         first = self._pending_first or 0
         self._pending, self._pending_first, self._pending_rows = [], None, 0
         self._backend.send(self.recording_id, rows, first)
-        self.rows_handed += rows.shape[0]
 
     def finish(self, traces: Mapping[str, np.ndarray], metrics: Mapping[str, Any]) -> None:
         """Send what is left, the late traces and the metrics; wait until the recording is flushed."""
