@@ -22,8 +22,8 @@ A run is **unacceptable** when any of these holds (thresholds are scenario keys,
   to the other: |delta_theta| > j0 with the other sign than the last contact) beyond one per sign
   change of the reference acceleration (the load's acceleration sets which flank carries it,
   J_load*theta_dd = -C) at a rate above ``metrics.max_contact_reversal_rate``;
-* torque chatter: rms of ``u`` above ``metrics.chatter_cutoff_hz`` (4th-order Butterworth high-pass)
-  > ``metrics.max_chatter_torque`` x the drive's torque limit.
+* torque chatter: rms of ``u`` above ``metrics.chatter_cutoff_hz`` (4th-order Butterworth
+  high-pass, numpy FFT convolution) > ``metrics.max_chatter_torque`` x the drive's torque limit.
 
 Every violation is one line with the number, its bound and the time. Everything is computed in
 chunks of :data:`CHUNK` samples, so the traces may be memory-mapped arrays of any length.
@@ -208,18 +208,61 @@ def error_growth(tr: Mapping[str, np.ndarray], settle: float) -> tuple[float, fl
     return g, e4, e2, (float(t[b1]), float(t[b2]), float(t[b3]), float(t[n - 1]))
 
 
-def chatter_rms(u: np.ndarray, a: int, b: int, dt: float, cutoff_hz: float) -> float:
-    """rms [N*m] of u[a:b] above ``cutoff_hz`` (4th-order Butterworth high-pass, started in steady state)."""
-    from scipy.signal import butter, sosfilt, sosfilt_zi
+def butter_highpass_impulse(order: int, cutoff_hz: float, dt: float, max_taps: int, tol: float = 1e-13) -> np.ndarray:
+    """Impulse response of the digital Butterworth high-pass of even ``order`` at ``cutoff_hz`` [Hz]
+    for the sample time ``dt`` [s] (bilinear transform with the cutoff pre-warped, as
+    ``scipy.signal.butter`` designs it), up to where its slowest pole has decayed to ``tol``, at most
+    ``max_taps`` samples.
 
+    The analog prototype's poles ``p_k = exp(i*pi*(2k + order - 1) / (2*order))`` become ``w_a / p_k``
+    (``w_a = 2/dt * tan(pi*cutoff_hz*dt)``), then ``z_k = (1 + s_k*dt/2) / (1 - s_k*dt/2)``; the zeros
+    at s = 0 go to z = 1. As second-order sections (one per conjugate pair ``r*exp(+-i*theta)``): the
+    all-pole part's impulse response is ``r^n sin((n+1) theta) / sin(theta)`` in closed form, then
+    ``(1 - z^-1)^2``, each section scaled to gain 1 at the Nyquist frequency; the sections convolved.
+    """
+    k = np.arange(1, order // 2 + 1)   # one pole of each conjugate pair (upper half plane)
+    p = np.exp(1j * np.pi * (2 * k + order - 1) / (2 * order))
+    sa = (2.0 / dt) * math.tan(math.pi * cutoff_hz * dt) / p
+    z = (1.0 + sa * dt / 2.0) / (1.0 - sa * dt / 2.0)
+    slowest = float(np.max(np.abs(z)))
+    n = order + 1 + math.ceil(math.log(tol) / math.log(slowest)) if slowest < 1.0 else max_taps
+    n = max(1, min(n, max_taps))
+    m = np.arange(n)
+    h = np.zeros(n)
+    h[0] = 1.0
+    for zk in z:
+        r, th = abs(zk), abs(np.angle(zk))
+        g = r ** m * (np.sin((m + 1) * th) / math.sin(th) if th > 0 else m + 1.0)
+        g = g - 2.0 * np.concatenate([[0.0], g[:-1]]) + np.concatenate([[0.0, 0.0], g[:-2]])[:n]
+        g *= (1.0 + 2.0 * zk.real + r * r) / 4.0   # |H_section(z = -1)| = 1
+        nfft = 1 << (2 * n - 1).bit_length()
+        h = np.fft.irfft(np.fft.rfft(h, nfft) * np.fft.rfft(g, nfft), nfft)[:n]
+    return h
+
+
+def chatter_rms(u: np.ndarray, a: int, b: int, dt: float, cutoff_hz: float) -> float:
+    """rms [N*m] of u[a:b] through a 4th-order Butterworth high-pass at ``cutoff_hz`` [Hz], the filter
+    started in steady state on u[a] (as if u had been u[a] forever before).
+
+    A high-pass gives 0 on a constant, so that is the zero-state response to ``u - u[a]``: its impulse
+    response (:func:`butter_highpass_impulse`, to 1e-13, never longer than the window, whose samples
+    no later tap reaches) applied by FFT convolution (overlap-save) in blocks, so u may be a
+    memory-mapped array of any length; numpy only.
+    """
     if b - a < 2 or cutoff_hz >= 0.5 / dt:
         return 0.0
-    sos = butter(4, cutoff_hz, btype="highpass", fs=1.0 / dt, output="sos")
-    zi = sosfilt_zi(sos) * float(u[a])
+    h = butter_highpass_impulse(4, cutoff_hz, dt, max_taps=b - a)
+    taps = h.size
+    step = max(CHUNK, 4 * taps)
+    nfft = 1 << (step + taps - 2).bit_length()
+    hf = np.fft.rfft(h, nfft)
+    u0 = float(u[a])
     s = 0.0
-    for i in range(a, b, CHUNK):
-        c = np.asarray(u[i:min(i + CHUNK, b)], dtype=float)
-        y, zi = sosfilt(sos, c, zi=zi)
+    for i in range(a, b, step):
+        j = min(i + step, b)
+        lo = i - (taps - 1)
+        x = np.concatenate([np.zeros(max(0, a - lo)), np.asarray(u[max(lo, a):j], dtype=float) - u0])
+        y = np.fft.irfft(np.fft.rfft(x, nfft) * hf, nfft)[taps - 1:taps - 1 + (j - i)]
         s += float(np.dot(y, y))
     return math.sqrt(s / (b - a))
 

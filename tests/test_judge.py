@@ -78,8 +78,41 @@ def test_chatter_is_the_rms_above_the_cutoff() -> None:
     u = 50.0 * np.sin(2 * np.pi * 0.5 * t) + 7.0 * np.sin(2 * np.pi * 150.0 * t)
     ch = M.chatter_rms(u, 0, n, DT, 20.0)
     assert ch == pytest.approx(7.0 / math.sqrt(2.0), rel=0.01)   # 150 Hz passes, 0.5 Hz is stopped by ~1e-9
-    # a slow sine alone: only the filter's start-up transient is left (< 0.05 % of the signal's rms)
+    # a slow sine alone: the filter passes |H(0.5 Hz)| = 40**-4 = 4e-7 of it, the window's leakage little more
     assert M.chatter_rms(50.0 * np.sin(2 * np.pi * 0.5 * t), 0, n, DT, 20.0) < 0.02
+    # at the cutoff a 4th-order Butterworth passes 1/sqrt(2) of the amplitude, an octave below 1/sqrt(257)
+    for f, gain in ((20.0, 1.0 / math.sqrt(2.0)), (10.0, 1.0 / math.sqrt(257.0))):
+        ch = M.chatter_rms(50.0 * np.sin(2 * np.pi * f * t), 0, n, DT, 20.0)
+        assert ch == pytest.approx(50.0 / math.sqrt(2.0) * gain, rel=0.02)
+
+
+def test_chatter_equals_scipys_butterworth_filter() -> None:
+    """Second method: scipy's own 4th-order Butterworth high-pass (second-order sections, started in
+    steady state on u[a]) over coloured noise on a slow sine and an offset, at cutoffs from 0.01 Hz to
+    near Nyquist; the package computes it without scipy (numpy FFT convolution)."""
+    from scipy.signal import butter, lfilter, sosfilt, sosfilt_zi
+
+    rng = np.random.default_rng(7)
+    n = 120_000
+    t = np.arange(n) * DT
+    u = 40.0 * np.sin(2 * np.pi * 0.3 * t) + lfilter([1.0], [1.0, -0.9], rng.normal(size=n)) + 5.0
+    for a, b, fc, dt in ((1234, n, 20.0, DT), (1234, 1300, 20.0, DT), (0, n, 0.01, DT), (5, 90_000, 450.0, DT),
+                         (0, n, 3.0, 1e-4), (0, 3, 20.0, DT)):
+        sos = butter(4, fc, btype="highpass", fs=1.0 / dt, output="sos")
+        y, _ = sosfilt(sos, u[a:b], zi=sosfilt_zi(sos) * u[a])
+        assert M.chatter_rms(u, a, b, dt, fc) == pytest.approx(math.sqrt(float(np.mean(y * y))), rel=1e-9)
+        h = M.butter_highpass_impulse(4, fc, dt, max_taps=4000)
+        impulse = np.zeros(h.size)
+        impulse[0] = 1.0
+        assert np.max(np.abs(h - sosfilt(sos, impulse))) < 1e-10 * np.max(np.abs(h))   # rounding of either recursion
+
+
+def test_the_judge_does_not_import_scipy() -> None:
+    """``scipy.signal`` takes about a second to import: a run's judge must not need it."""
+    code = ("import sys, numpy as np; from actuator_bench import metrics as M; "
+            "M.chatter_rms(np.arange(5000.0) % 7, 0, 5000, 1e-3, 20.0); print('scipy.signal' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def test_verdict_names_number_bound_and_time() -> None:
