@@ -21,19 +21,13 @@ Example
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
-from .scenario import MOTOR_FAULTS, Fault
+from .scenario import MOTOR_FAULTS, Fault, fault_step
 
 __all__ = ["FaultSchedule", "fault_step"]
-
-
-def fault_step(time: float, control_period: float) -> int:
-    """The first control step k with k*control_period >= time (to 1e-9 of a period)."""
-    return max(0, math.ceil(time / control_period - 1e-9))
 
 
 class FaultSchedule:

@@ -426,6 +426,12 @@ MAX_FAULTS = 30
 MAX_FAULT_GROUPS = 30
 
 
+def fault_step(time: float, control_period: float) -> int:
+    """The first control step k with k*control_period >= time (to 1e-9 of a period): when a fault
+    scheduled at ``time`` [s] takes effect (:mod:`actuator_bench.faults`)."""
+    return max(0, math.ceil(time / control_period - 1e-9))
+
+
 @dataclass(frozen=True)
 class Fault:
     """One scheduled fault, active from the first control step at or after ``time`` (never told to the controller).
@@ -1175,17 +1181,26 @@ def _validate_motors(sc: Scenario) -> Scenario:
     return sc
 
 
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
 def _validate_faults(sc: Scenario) -> None:
     """Each scheduled fault names what it acts on and carries a value exactly when its kind needs one."""
     faults = sc.plant.faults
     if len(faults) > MAX_FAULTS:
         raise ScenarioError("plant.faults", f"{len(faults)} entries", f"at most {MAX_FAULTS} faults")
     n = sc.plant.motors.count
+    T, n_control = sc.sim.control_period, sc.sim.n_control
     for i, f in enumerate(faults):
         key = f"plant.faults[{i}]."
+        if fault_step(f.time, T) >= n_control:   # it would never start: refused, not silently dropped
+            raise ScenarioError(key + "time", f.time, f"at most {(n_control - 1) * T:.9g} s, the last control step of "
+                                f"sim.duration = {sc.sim.duration:g} s (a fault that never starts is no fault)")
         if f.kind in MOTOR_FAULTS:
             if f.sensor is not None:
-                raise ScenarioError(key + "sensor", f.sensor, f"null: a {f.kind} fault acts on a motor (give motor)")
+                raise ScenarioError(key + "sensor", f.sensor,
+                                    f"null: {_article(f.kind)} {f.kind} fault acts on a motor (give motor)")
             if f.motor is None or f.motor > n:
                 raise ScenarioError(key + "motor", f.motor, f"a motor number 1..{n} (plant.motors.count)")
             if f.kind == "short" and not sc.plant.motors.is_dcmotor:
@@ -1193,12 +1208,13 @@ def _validate_faults(sc: Scenario) -> None:
                                     "brakes by back-EMF, which needs a dcmotor drive (current or voltage)")
         else:
             if f.motor is not None:
-                raise ScenarioError(key + "motor", f.motor, f"null: a {f.kind} fault acts on an encoder (give sensor)")
+                raise ScenarioError(key + "motor", f.motor,
+                                    f"null: {_article(f.kind)} {f.kind} fault acts on an encoder (give sensor)")
             if f.sensor is None:
                 raise ScenarioError(key + "sensor", f.sensor, "load or motor (the encoder that fails)")
         if f.kind in ("open", "short", "dropout"):
             if f.value is not None:
-                raise ScenarioError(key + "value", f.value, f"null: a {f.kind} fault takes no value")
+                raise ScenarioError(key + "value", f.value, f"null: {_article(f.kind)} {f.kind} fault takes no value")
         elif f.value is None:
             raise ScenarioError(key + "value", f.value, {"weak": "a factor 0 < value <= 1 on Kt and Ke (open for none)",
                                                           "stuck": "the constant reading [rad]",

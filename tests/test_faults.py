@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from actuator_bench.batch import run_batch
+from actuator_bench.faults import FaultSchedule
 from actuator_bench.errors import ScenarioError
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import load_scenario
@@ -145,3 +146,15 @@ def test_a_sweep_refuses_faults_in_one_line():
     with pytest.raises(ScenarioError) as ei:
         run_batch([sc, sc])
     assert ei.value.key == "plant.faults"
+
+
+def test_a_fault_that_would_never_start_is_refused():
+    # sim.duration 0.05 s at T = 1 ms: control steps 0..49, the last at 0.049 s. A fault takes effect at
+    # the first step k with k*T >= time, so time <= 0.049 s starts one; later it would be silently dropped.
+    sc = load_scenario("paper_simulation", ["sim.duration=0.05", "plant.faults=[{time: 0.049, kind: open, motor: 3}]"])
+    assert FaultSchedule(sc.plant.faults, 1e-3, sc.sim.n_control).steps == (49,)
+    for t in (0.0491, 0.05, 7.0):
+        with pytest.raises(ScenarioError) as ei:
+            load_scenario("paper_simulation", ["sim.duration=0.05", f"plant.faults=[{{time: {t}, kind: open, motor: 3}}]"])
+        assert ei.value.key == "plant.faults[0].time"
+        assert "\n" not in str(ei.value)
