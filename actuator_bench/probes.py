@@ -487,6 +487,16 @@ def motor_probe_speeds(no_load_speed: float, points_per_sign: int = 10) -> np.nd
     return np.concatenate([-pos[::-1], pos])
 
 
+def thermal_slots(model: mujoco.MjModel, actuators: list[int]) -> np.ndarray:
+    """The activation index of each listed dcmotor actuator's winding temperature rise over ambient [K].
+
+    MuJoCo 4's dcmotor stores its activations in the order temperature, then current (with
+    inductance); tests/test_drives.py checks the probe that relies on it against the line at a
+    hot ambient.
+    """
+    return np.array([int(model.actuator_actadr[a]) for a in actuators], dtype=int)
+
+
 def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.1, window: float = 0.05) -> MotorProbe:
     """Measure the motors' torque-speed line through the physics (dcmotor drives). Times [s].
 
@@ -495,6 +505,8 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     with every motor at full supply voltage (its largest drive input: V_supply, or the current
     drive's largest set point, which the drive's voltage limit then caps), and again with the motors
     switched off (their actuator group disabled; rotor inertia stays). Means over the last ``window``.
+    With ``plant.motors.thermal`` every winding is held at the reference temperature during the
+    probe (:func:`thermal_slots`), so R is ``plant.motors.resistance`` as in the model column.
     """
     mo = sc.plant.motors
     if not mo.is_dcmotor:
@@ -514,6 +526,15 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     no_load = mo.no_load_speed / gear
     n_settle, n_win = int(round(settle_time / dt)), int(round(window / dt))
     warnings = 0
+    # a thermal model makes R a state: the line is measured with every winding held at the reference
+    # temperature, where plant.motors.resistance holds (a datasheet's line; the heating is not probed)
+    th = mo.thermal
+    pin = np.array([], dtype=int) if th is None else thermal_slots(m, motors)
+    pin_value = 0.0 if th is None else th.reference_temperature - th.ambient
+
+    def step() -> None:
+        d.act[pin] = pin_value
+        plant.step_physics()
 
     def hold(w_ref: float, on: bool) -> tuple[float, float, float]:
         nonlocal warnings
@@ -525,10 +546,10 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         d.ctrl[probe] = w_ref
         d.ctrl[motors] = full if on else 0.0
         for _ in range(n_settle):
-            plant.step_physics()
+            step()
         tq = om = direct = 0.0
         for _ in range(n_win):
-            plant.step_physics()
+            step()
             tq += d.actuator_force[probe]
             om += d.qvel[plant.ir]
             direct += gear * float(np.sum(d.actuator_force[motors]))

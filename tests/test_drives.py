@@ -64,6 +64,21 @@ def test_probe_motor_needs_a_dcmotor_drive():
     assert ei.value.key == "plant.motors.drive"
 
 
+@pytest.mark.parametrize("drive", ["voltage", "current"])
+def test_probe_motor_with_a_thermal_model_measures_the_line_at_the_reference_temperature(drive):
+    # a hot ambient (R(60 degC) = 1.1365 R) and a winding that heats by hundreds of K per second at stall:
+    # measured as it runs, the torque would be ~12 % below the line at R; the probe holds the windings at the
+    # reference temperature, so the line with plant.motors.resistance is what it must measure. Inductance on
+    # (two activations per motor: the temperature one is pinned) and Kt != Ke (the equivalent circuit's thermal)
+    th = "plant.motors.thermal={resistance: 3.0, capacitance: 0.5, ambient: 60.0, temperature_coefficient: 0.0039}"
+    sc = load_scenario("paper_simulation", [f"plant.motors.drive={drive}", th] + OTHER)
+    r = probe_motor(sc, points_per_sign=4)
+    stall = 4 * 80 * 0.045 * min(24.0 / 2.3, 6.0)
+    expected = _line(r.omega, 24.0, 0.045, 0.05, 2.3, 6.0, 80.0, 4)
+    assert np.max(np.abs(r.torque_measured - expected)) <= 0.01 * stall
+    assert r.warnings == 0
+
+
 def test_current_drive_tracks_the_set_point_with_the_lag_L_over_R():
     # the reducer held still by the probe servo (no back-EMF): a set-point step I* gives Kt*I*(1 - exp(-t R/L))
     L, R, kt = 5e-3, 1.1, 0.06
