@@ -4,7 +4,9 @@
 each velocity of a log-spaced sweep (both signs) until steady; the servo's mean torque over the last
 window is the friction the physics produces (the load rides inside the play, so it transmits
 nothing). Then a slow motor-torque ramp from rest finds the breakaway torque, and two 2 s holds at
-90 % and 110 % of the nominal breakaway measure creep and sliding. This is the paper's Fig. 1-right.
+90 % and 110 % of the nominal breakaway measure creep and sliding, with the play opened to
++-max(j0, 1 rad) so that the reducer never meets the load at rest (soft LuGre bristles deflect
+further than a small play before breakaway). This is the paper's Fig. 1-right.
 Under ``sim.integrator`` euler or rk4 (actuator velocity gains explicit) the servo gain is lowered to
 stay stable and the model's steady friction at the target velocity is fed forward; the measured torque is still the
 servo's total torque at steady state, compared with eq (2) at the measured velocity. Under
@@ -171,6 +173,13 @@ def sweep_velocities(points_per_decade: int = 3, lo: float = 1e-3, hi: float = 1
     return np.concatenate([-pos[::-1], pos])
 
 
+def _open_play(m: mujoco.MjModel, sc: Scenario) -> None:
+    """Open the backlash of a probe model to +-max(j0, 1 rad), so that the load, at rest, stays inside
+    the play while the reducer moves below breakaway (the probe's own model only)."""
+    j0 = max(sc.plant.backlash.half_width, 1.0)
+    m.jnt_range[m.joint("slack").id] = [-j0, j0]
+
+
 def _hold(plant: Plant, torque_output: float, seconds: float) -> tuple[float, float]:
     """Apply a constant output torque from rest for ``seconds``; (displacement [rad], end velocity [rad/s])."""
     mujoco.mj_resetData(plant.m, plant.d)
@@ -256,6 +265,9 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
     d.ctrl[probe] = 0.0
     plant.m.actuator_gainprm[probe, 0] = 0.0      # servo off (kv = 0): gain and bias
     plant.m.actuator_biasprm[probe, 2] = 0.0
+    # the gear must not meet the load: soft LuGre bristles deflect several g/sigma0 before breakaway
+    # (3e-3 rad each for g(0) = 9 N*m on 3e3 N*m/rad), which can exceed the play
+    _open_play(m, sc)
     mujoco.mj_resetData(m, d)
     breakaway = float("nan")
     for i in range(int(round(ramp_time / dt))):
@@ -371,8 +383,7 @@ def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | Non
     if A > sc.plant.torque_limit_output:
         raise ScenarioError("plant.friction", f"breakaway {fs:g} N*m", f"a breakaway whose {amplitude:g} the motors can "
                             f"apply (<= {sc.plant.torque_limit_output / amplitude:.4g} N*m) for probe presliding")
-    jnt = m.joint("slack").id
-    m.jnt_range[jnt] = [-max(sc.plant.backlash.half_width, 1.0), max(sc.plant.backlash.half_width, 1.0)]
+    _open_play(m, sc)
     dt = m.opt.timestep
     n = int(round(4.0 * leg_time / dt))
     torque = presliding_torque(np.arange(n + 1) * dt, A, leg_time)

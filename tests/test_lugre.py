@@ -306,6 +306,24 @@ def test_probe_friction_lugre_breakaway_is_the_rate_dependent_prediction(lugre_s
     assert res.slide_displacement_110 > 1e-2      # 110 % of g(0) held 2 s slides
 
 
+def test_probe_friction_lugre_soft_bristles_do_not_carry_the_gear_into_the_load():
+    # sigma0 = 3e3 N*m/rad, g(0) = 9 N*m: at the breakaway the bristle has deflected -(g/sigma0)*ln(1 - F/g)
+    # ~ 1.0e-2 rad, the whole play j0 = 0.01 rad. With the load met, the ramp's breakaway came out 9.058 N*m
+    # against the 8.722 of the quasi-static prediction written out here (3.7 % of g(0)); the probe opens the play
+    sets = ["plant.friction.model=lugre", "plant.friction.coulomb=3", "plant.friction.stiction=6", "plant.friction.viscous=0",
+            "plant.friction.bristle_stiffness=3e3", "plant.friction.bristle_damping=40", "plant.friction.stribeck_velocity=0.3"]
+    sc = load_scenario("paper_simulation", sets)
+    res = probe_friction(sc, points_per_decade=1)
+    v, rate, s0 = res.breakaway_velocity, res.ramp_rate, 3e3
+    g = 3.0 + 6.0 * np.exp(-(v / 0.3) ** 2)
+    want = g * (1 - rate / (s0 * v)) + 40.0 * rate / s0
+    assert -(9.0 / s0) * np.log(1 - want / 9.0) > sc.plant.backlash.half_width     # the case: deflection > play
+    assert abs(res.breakaway_measured - want) <= 0.01 * 9.0
+    w = res.omega
+    ss = np.sign(w) * (3.0 + 6.0 * np.exp(-(w / 0.3) ** 2))
+    assert np.abs(res.torque_measured - ss).max() <= 0.01 * 9.0
+
+
 # ------------------------------------------------------------------ probe presliding
 
 
