@@ -173,6 +173,13 @@ def sweep_velocities(points_per_decade: int = 3, lo: float = 1e-3, hi: float = 1
     return np.concatenate([-pos[::-1], pos])
 
 
+def _refuse_faults(sc: Scenario, probe: str) -> None:
+    """The probes measure the intact plant: a scenario with ``plant.faults`` is refused, not probed as if it had none."""
+    if sc.plant.faults:
+        raise ScenarioError("plant.faults", f"{len(sc.plant.faults)} scheduled", f"[] for probe {probe} (the probes measure "
+                            "the intact plant; faults are simulated by run)")
+
+
 def _open_play(m: mujoco.MjModel, sc: Scenario) -> None:
     """Open the backlash of a probe model to +-max(j0, 1 rad), so that the load, at rest, stays inside
     the play while the reducer moves below breakaway (the probe's own model only)."""
@@ -227,6 +234,7 @@ def lugre_ramp_breakaway(f: LugreFriction, rate: float, velocity: float) -> floa
 def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float = 0.3,
                    window: float = 0.1, ramp_time: float = 20.0) -> FrictionProbe:
     """Measure eq (2) (or the LuGre steady state) through the physics (see module doc). Times [s]."""
+    _refuse_faults(sc, "friction")
     built = build_model(sc, "friction_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -372,6 +380,7 @@ def presliding_leg_time(sc: Scenario, amplitude: float = 0.8) -> float:
 def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | None = None) -> PreslidingProbe:
     """The pre-sliding loop of the run model (see module doc): ``amplitude`` of the breakaway, legs of
     ``leg_time`` [s] (default :func:`presliding_leg_time`)."""
+    _refuse_faults(sc, "presliding")
     built = build_model(sc, "run")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -417,6 +426,7 @@ def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | Non
 
 def probe_backlash(sc: Scenario, points: int = 121, settle_time: float = 0.5, span: float = 3.0) -> BacklashProbe:
     """Measure the dead-zone characteristic quasi-statically over +-span*j0 (see module doc)."""
+    _refuse_faults(sc, "backlash")
     built = build_model(sc, "backlash_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -523,6 +533,7 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     if not mo.is_dcmotor:
         raise ScenarioError("plant.motors.drive", mo.drive, "current or voltage for probe motor (the ideal torque "
                             "drive has no torque-speed line)")
+    _refuse_faults(sc, "motor")
     built = build_model(sc, "motor_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d

@@ -158,3 +158,13 @@ def test_a_fault_that_would_never_start_is_refused():
             load_scenario("paper_simulation", ["sim.duration=0.05", f"plant.faults=[{{time: {t}, kind: open, motor: 3}}]"])
         assert ei.value.key == "plant.faults[0].time"
         assert "\n" not in str(ei.value)
+
+
+@pytest.mark.parametrize("probe", ["friction", "presliding", "backlash", "motor"])
+def test_the_probes_refuse_a_faulted_scenario_in_one_line(probe, tmp_path, capsys):
+    # a motor open from t = 0 would be probed as if intact: refused, exit 2, one line naming plant.faults
+    from actuator_bench.cli import main
+    rc = main(["probe", probe, "paper_simulation", "--set", "plant.motors.drive=voltage", "--set",
+               "plant.faults=[{time: 0, kind: open, motor: 2}]", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "plant.faults" in err[0]
