@@ -169,6 +169,8 @@ class Plant:
         self._all_motors = ids == list(range(self.m.nu))
         mo = sc.plant.motors
         self.drive = mo.drive
+        #: the dcmotor windings have an inductance (their current is an activation, the last of each motor's)
+        self._inductive = mo.is_dcmotor and (mo.inductance or 0.0) > 0.0
         # the controller's conversion of its torque into the drive inputs, with NOMINAL constants
         # (sc.nominal.motors: what the controller's designer believes): u / divisor per motor
         nm = sc.nominal.motors
@@ -334,9 +336,10 @@ class Plant:
     def apply_fault(self, fault: Fault, step: int) -> None:
         """Start a motor fault now, before the physics of control step ``step`` (never told to the controller).
 
-        ``open``: the motor's actuator (and its shorted winding) disabled, no torque; ``short``: the
-        motor's actuator disabled and its passive shorted winding (terminal voltage 0) enabled, so it
-        brakes by its back-EMF; ``weak``: Kt and Ke x value (the dcmotor's K, its torque saturation,
+        ``open``: the motor's actuator (and its shorted winding) disabled, no torque, no winding
+        current; ``short``: the motor's actuator disabled and its passive shorted winding (terminal
+        voltage 0) enabled, so it brakes by its back-EMF, starting from the winding's state (current,
+        temperature) at the fault; ``weak``: Kt and Ke x value (the dcmotor's K, its torque saturation,
         the current drive's set-point range and factor; the torque drive's command and limit).
         """
         assert fault.motor is not None
@@ -349,11 +352,19 @@ class Plant:
             m.opt.disableactuator |= 1 << group
             if short is not None:
                 m.opt.disableactuator |= 1 << short[1]
+            if self._inductive:   # an open winding carries no current (its last activation; a later short
+                for a in (aid,) + ((short[0],) if short is not None else ()):   # starts from 0)
+                    self.d.act[int(m.actuator_actadr[a]) + int(m.actuator_actnum[a]) - 1] = 0.0
             self._fault_log.append((step, j, "open", 0.0))
         elif fault.kind == "short":
             assert short is not None
             m.opt.disableactuator |= 1 << group
             m.opt.disableactuator &= ~(1 << short[1])
+            # the shorted winding is the same winding: its state (current through the inductance,
+            # temperature rise) carries over, so the current decays from the drive's instead of jumping to 0
+            n, src, dst = int(m.actuator_actnum[aid]), int(m.actuator_actadr[aid]), int(m.actuator_actadr[short[0]])
+            if n > 0 and int(m.actuator_actnum[short[0]]) == n:
+                self.d.act[dst:dst + n] = self.d.act[src:src + n]
             self._fault_log.append((step, j, "short", 0.0))
         elif fault.kind == "weak":
             v = float(fault.value) if fault.value is not None else 1.0

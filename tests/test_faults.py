@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from actuator_bench.batch import run_batch
-from actuator_bench.faults import FaultSchedule
 from actuator_bench.errors import ScenarioError
+from actuator_bench.faults import FaultSchedule
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import load_scenario
 
@@ -53,6 +53,27 @@ def test_a_shorted_motor_brakes_by_its_back_emf():
     assert np.max(np.abs(w_motor)) > 10.0     # it moved, so the brake torque was not zero
     # before the short the motor drove like the others
     assert np.array_equal(tr["motor_torque_2"][~after], tr["motor_torque_1"][~after])
+
+
+def test_a_shorted_inductive_winding_keeps_its_current_at_the_fault():
+    # L di/dt = -R*i - Ke*gear*omega with i continuous through the short (the winding's inductance):
+    # integrated here exactly per physics step with omega held per control period, from the drive's
+    # current just before the fault; a sample records the first substep's end (MuJoCo's exact activation update)
+    L, R, kt, ke, N, h = 4e-3, 1.1, 0.06, 0.06, 50.0, 5e-4
+    sc = load_scenario("paper_simulation", ["sim.duration=0.4", "plant.motors.drive=current", f"plant.motors.inductance={L}",
+                                            "reference.kind=ramp", "reference.slope=3.0", "controller.kp=200",
+                                            "controller.kd=30", "plant.faults=[{time: 0.3, kind: short, motor: 4}]"])
+    tr = run_scenario(sc).traces
+    k = 300
+    i0 = tr["motor_torque_4"][k - 1] / kt          # the drive's current (set point reached, L/R = 3.6 ms << 300 ms)
+    assert abs(i0) > 5.0
+    i, mine, a = i0, [], np.exp(-R * h / L)
+    for j in range(k, k + 60):
+        iss = -ke * N * tr["omega_reducer"][j] / R
+        i = iss + (i - iss) * a
+        mine.append(kt * i)
+        i = iss + (i - iss) * a
+    assert np.max(np.abs(tr["motor_torque_4"][k:k + 60] - np.array(mine))) <= 0.02 * kt * abs(i0)
 
 
 def test_a_short_needs_a_dcmotor_drive():
