@@ -526,7 +526,8 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     with every motor at full supply voltage (its largest drive input: V_supply, or the current
     drive's largest set point, which the drive's voltage limit then caps), and again with the motors
     switched off (their actuator group disabled; rotor inertia stays). Means over the last ``window``.
-    With ``plant.motors.thermal`` every winding is held at the reference temperature during the
+    Under ``sim.integrator`` euler or rk4 the servo's low gain is helped by the expected steady
+    torque fed forward (as in :func:`probe_friction`). With ``plant.motors.thermal`` every winding is held at the reference temperature during the
     probe (:func:`thermal_slots`), so R is ``plant.motors.resistance`` as in the model column.
     """
     mo = sc.plant.motors
@@ -558,6 +559,17 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         d.act[pin] = pin_value
         plant.step_physics()
 
+    c = built.constants if built.constants is not None else motor_constants(mo)
+
+    def line(w: Any) -> Any:
+        assert mo.supply_voltage is not None and mo.current_limit is not None
+        return steady_output_torque(w, mo.supply_voltage, c.kt, c.ke, c.resistance, mo.current_limit, gear)
+
+    # as in probe_friction: with the explicit integrators' low servo gain the expected steady torque
+    # (friction, minus the motors' line when on) is fed forward, so that both holds settle at w_ref;
+    # the measurement is still the servo's total torque
+    ff_scale = 1.0 / m.actuator_gainprm[probe, 0] if sc.sim.integrator in EXPLICIT_ACTUATOR_INTEGRATORS else 0.0
+
     def hold(w_ref: float, on: bool) -> tuple[float, float, float]:
         nonlocal warnings
         warnings += plant.warnings()     # mj_resetData clears the counters: count them per hold
@@ -565,7 +577,8 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         m.opt.disableactuator = base_disable if on else base_disable | off_bit
         d.qvel[plant.ir] = w_ref
         d.qvel[plant.isl] = 0.0
-        d.ctrl[probe] = w_ref
+        expected = float(steady_friction(sc.plant.friction, w_ref)) - (float(line(w_ref)) if on else 0.0)
+        d.ctrl[probe] = w_ref + ff_scale * expected
         d.ctrl[motors] = full if on else 0.0
         for _ in range(n_settle):
             step()
@@ -589,8 +602,6 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         m.opt.disableactuator = base_disable
     warnings += plant.warnings()
     omega = np.array(omegas)
-    c = built.constants if built.constants is not None else motor_constants(mo)
-    model = steady_output_torque(omega, mo.supply_voltage, c.kt, c.ke, c.resistance, mo.current_limit, gear)
-    stall = float(abs(steady_output_torque(np.array(0.0), mo.supply_voltage, c.kt, c.ke, c.resistance,
-                                           mo.current_limit, gear)))
+    model = line(omega)
+    stall = float(abs(line(np.array(0.0))))
     return MotorProbe(omega, np.array(measured), model, np.array(directs), stall, no_load, mo.supply_voltage, warnings)

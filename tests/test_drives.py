@@ -79,6 +79,17 @@ def test_probe_motor_with_a_thermal_model_measures_the_line_at_the_reference_tem
     assert r.warnings == 0
 
 
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_probe_motor_under_the_explicit_integrators(integrator):
+    # their low servo gain let the motors-on and motors-off holds settle at different speeds, so the friction
+    # did not cancel (60 % of stall off the line); the probe feeds the expected steady torque forward
+    sc = load_scenario("paper_simulation", [f"sim.integrator={integrator}", "plant.motors.drive=voltage"] + OTHER)
+    r = probe_motor(sc, points_per_sign=3)
+    stall = 4 * 80 * 0.045 * min(24.0 / 2.3, 6.0)
+    assert np.max(np.abs(r.torque_measured - _line(r.omega, 24.0, 0.045, 0.05, 2.3, 6.0, 80.0, 4))) <= 0.01 * stall
+    assert r.omega.min() < -0.99 * 24.0 / 0.05 / 80.0 and r.warnings == 0
+
+
 def test_current_drive_tracks_the_set_point_with_the_lag_L_over_R():
     # the reducer held still by the probe servo (no back-EMF): a set-point step I* gives Kt*I*(1 - exp(-t R/L))
     L, R, kt = 5e-3, 1.1, 0.06
