@@ -4,7 +4,9 @@
 each velocity of a log-spaced sweep (both signs) until steady; the servo's mean torque over the last
 window is the friction the physics produces (the load rides inside the play, so it transmits
 nothing). Then a slow motor-torque ramp from rest finds the breakaway torque, and two 2 s holds at
-90 % and 110 % of the nominal breakaway measure creep and sliding. This is the paper's Fig. 1-right.
+90 % and 110 % of the nominal breakaway measure creep and sliding, with the play opened to
++-max(j0, 1 rad) so that the reducer never meets the load at rest (soft LuGre bristles deflect
+further than a small play before breakaway). This is the paper's Fig. 1-right.
 Under ``sim.integrator`` euler or rk4 (actuator velocity gains explicit) the servo gain is lowered to
 stay stable and the model's steady friction at the target velocity is fed forward; the measured torque is still the
 servo's total torque at steady state, compared with eq (2) at the measured velocity. Under
@@ -171,6 +173,20 @@ def sweep_velocities(points_per_decade: int = 3, lo: float = 1e-3, hi: float = 1
     return np.concatenate([-pos[::-1], pos])
 
 
+def _refuse_faults(sc: Scenario, probe: str) -> None:
+    """The probes measure the intact plant: a scenario with ``plant.faults`` is refused, not probed as if it had none."""
+    if sc.plant.faults:
+        raise ScenarioError("plant.faults", f"{len(sc.plant.faults)} scheduled", f"[] for probe {probe} (the probes measure "
+                            "the intact plant; faults are simulated by run)")
+
+
+def _open_play(m: mujoco.MjModel, sc: Scenario) -> None:
+    """Open the backlash of a probe model to +-max(j0, 1 rad), so that the load, at rest, stays inside
+    the play while the reducer moves below breakaway (the probe's own model only)."""
+    j0 = max(sc.plant.backlash.half_width, 1.0)
+    m.jnt_range[m.joint("slack").id] = [-j0, j0]
+
+
 def _hold(plant: Plant, torque_output: float, seconds: float) -> tuple[float, float]:
     """Apply a constant output torque from rest for ``seconds``; (displacement [rad], end velocity [rad/s])."""
     mujoco.mj_resetData(plant.m, plant.d)
@@ -218,6 +234,7 @@ def lugre_ramp_breakaway(f: LugreFriction, rate: float, velocity: float) -> floa
 def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float = 0.3,
                    window: float = 0.1, ramp_time: float = 20.0) -> FrictionProbe:
     """Measure eq (2) (or the LuGre steady state) through the physics (see module doc). Times [s]."""
+    _refuse_faults(sc, "friction")
     built = build_model(sc, "friction_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -256,6 +273,9 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
     d.ctrl[probe] = 0.0
     plant.m.actuator_gainprm[probe, 0] = 0.0      # servo off (kv = 0): gain and bias
     plant.m.actuator_biasprm[probe, 2] = 0.0
+    # the gear must not meet the load: soft LuGre bristles deflect several g/sigma0 before breakaway
+    # (3e-3 rad each for g(0) = 9 N*m on 3e3 N*m/rad), which can exceed the play
+    _open_play(m, sc)
     mujoco.mj_resetData(m, d)
     breakaway = float("nan")
     for i in range(int(round(ramp_time / dt))):
@@ -360,6 +380,7 @@ def presliding_leg_time(sc: Scenario, amplitude: float = 0.8) -> float:
 def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | None = None) -> PreslidingProbe:
     """The pre-sliding loop of the run model (see module doc): ``amplitude`` of the breakaway, legs of
     ``leg_time`` [s] (default :func:`presliding_leg_time`)."""
+    _refuse_faults(sc, "presliding")
     built = build_model(sc, "run")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -371,8 +392,7 @@ def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | Non
     if A > sc.plant.torque_limit_output:
         raise ScenarioError("plant.friction", f"breakaway {fs:g} N*m", f"a breakaway whose {amplitude:g} the motors can "
                             f"apply (<= {sc.plant.torque_limit_output / amplitude:.4g} N*m) for probe presliding")
-    jnt = m.joint("slack").id
-    m.jnt_range[jnt] = [-max(sc.plant.backlash.half_width, 1.0), max(sc.plant.backlash.half_width, 1.0)]
+    _open_play(m, sc)
     dt = m.opt.timestep
     n = int(round(4.0 * leg_time / dt))
     torque = presliding_torque(np.arange(n + 1) * dt, A, leg_time)
@@ -406,6 +426,7 @@ def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | Non
 
 def probe_backlash(sc: Scenario, points: int = 121, settle_time: float = 0.5, span: float = 3.0) -> BacklashProbe:
     """Measure the dead-zone characteristic quasi-statically over +-span*j0 (see module doc)."""
+    _refuse_faults(sc, "backlash")
     built = build_model(sc, "backlash_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -487,6 +508,16 @@ def motor_probe_speeds(no_load_speed: float, points_per_sign: int = 10) -> np.nd
     return np.concatenate([-pos[::-1], pos])
 
 
+def thermal_slots(model: mujoco.MjModel, actuators: list[int]) -> np.ndarray:
+    """The activation index of each listed dcmotor actuator's winding temperature rise over ambient [K].
+
+    MuJoCo 4's dcmotor stores its activations in the order temperature, then current (with
+    inductance); tests/test_drives.py checks the probe that relies on it against the line at a
+    hot ambient.
+    """
+    return np.array([int(model.actuator_actadr[a]) for a in actuators], dtype=int)
+
+
 def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.1, window: float = 0.05) -> MotorProbe:
     """Measure the motors' torque-speed line through the physics (dcmotor drives). Times [s].
 
@@ -495,11 +526,16 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     with every motor at full supply voltage (its largest drive input: V_supply, or the current
     drive's largest set point, which the drive's voltage limit then caps), and again with the motors
     switched off (their actuator group disabled; rotor inertia stays). Means over the last ``window``.
+    Under ``sim.integrator`` euler or rk4 the servo's low gain is helped by the expected steady
+    torque fed forward (as in :func:`probe_friction`). With ``plant.motors.thermal`` every winding is
+    held at the reference temperature during the probe (:func:`thermal_slots`), so R is
+    ``plant.motors.resistance`` as in the model column.
     """
     mo = sc.plant.motors
     if not mo.is_dcmotor:
         raise ScenarioError("plant.motors.drive", mo.drive, "current or voltage for probe motor (the ideal torque "
                             "drive has no torque-speed line)")
+    _refuse_faults(sc, "motor")
     built = build_model(sc, "motor_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -514,6 +550,26 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     no_load = mo.no_load_speed / gear
     n_settle, n_win = int(round(settle_time / dt)), int(round(window / dt))
     warnings = 0
+    # a thermal model makes R a state: the line is measured with every winding held at the reference
+    # temperature, where plant.motors.resistance holds (a datasheet's line; the heating is not probed)
+    th = mo.thermal
+    pin = np.array([], dtype=int) if th is None else thermal_slots(m, motors)
+    pin_value = 0.0 if th is None else th.reference_temperature - th.ambient
+
+    def step() -> None:
+        d.act[pin] = pin_value
+        plant.step_physics()
+
+    c = built.constants if built.constants is not None else motor_constants(mo)
+
+    def line(w: Any) -> Any:
+        assert mo.supply_voltage is not None and mo.current_limit is not None
+        return steady_output_torque(w, mo.supply_voltage, c.kt, c.ke, c.resistance, mo.current_limit, gear)
+
+    # as in probe_friction: with the explicit integrators' low servo gain the expected steady torque
+    # (friction, minus the motors' line when on) is fed forward, so that both holds settle at w_ref;
+    # the measurement is still the servo's total torque
+    ff_scale = 1.0 / m.actuator_gainprm[probe, 0] if sc.sim.integrator in EXPLICIT_ACTUATOR_INTEGRATORS else 0.0
 
     def hold(w_ref: float, on: bool) -> tuple[float, float, float]:
         nonlocal warnings
@@ -522,13 +578,14 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         m.opt.disableactuator = base_disable if on else base_disable | off_bit
         d.qvel[plant.ir] = w_ref
         d.qvel[plant.isl] = 0.0
-        d.ctrl[probe] = w_ref
+        expected = float(steady_friction(sc.plant.friction, w_ref)) - (float(line(w_ref)) if on else 0.0)
+        d.ctrl[probe] = w_ref + ff_scale * expected
         d.ctrl[motors] = full if on else 0.0
         for _ in range(n_settle):
-            plant.step_physics()
+            step()
         tq = om = direct = 0.0
         for _ in range(n_win):
-            plant.step_physics()
+            step()
             tq += d.actuator_force[probe]
             om += d.qvel[plant.ir]
             direct += gear * float(np.sum(d.actuator_force[motors]))
@@ -546,8 +603,6 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         m.opt.disableactuator = base_disable
     warnings += plant.warnings()
     omega = np.array(omegas)
-    c = built.constants if built.constants is not None else motor_constants(mo)
-    model = steady_output_torque(omega, mo.supply_voltage, c.kt, c.ke, c.resistance, mo.current_limit, gear)
-    stall = float(abs(steady_output_torque(np.array(0.0), mo.supply_voltage, c.kt, c.ke, c.resistance,
-                                           mo.current_limit, gear)))
+    model = line(omega)
+    stall = float(abs(line(np.array(0.0))))
     return MotorProbe(omega, np.array(measured), model, np.array(directs), stall, no_load, mo.supply_voltage, warnings)
