@@ -14,8 +14,8 @@ A run is **unacceptable** when any of these holds (thresholds are scenario keys,
 * the applied torque ``u`` is at the drive limit more than ``metrics.max_saturation_fraction`` of
   the scored time (measured on what the motors applied, not on the command);
 * the error grows: rms error of the last quarter of the scored window > ``metrics.max_error_growth``
-  x that of its second quarter (discounted by the growth of the reference velocity's rms between
-  the same quarters, so a chirp's rising frequency is not counted), judged only when the last
+  x that of its second quarter (discounted by the growth of the reference velocity's amplitude,
+  its running peak, between the same quarters, so a chirp's rising frequency is not counted), judged only when the last
   quarter's rms error exceeds ``metrics.error_growth_floor`` and the scored window is at least
   ``metrics.error_growth_min_window`` long;
 * a drive-train limit cycle: backlash contact reversals (the load going from one flank of the play
@@ -191,8 +191,13 @@ def reversal_metrics(tr: Mapping[str, np.ndarray], settle: float, half_width: fl
 def error_growth(tr: Mapping[str, np.ndarray], settle: float) -> tuple[float, float, float, tuple[float, ...]]:
     """(growth, rms of the last quarter [rad], rms of the second quarter [rad], quarter bounds [s]).
 
-    growth = (rms_e(q4) / rms_e(q2)) / max(1, rms_wref(q4) / rms_wref(q2)): the last quarter's rms
-    error over the second's, discounted by the growth of the reference velocity between them.
+    growth = (rms_e(q4) / rms_e(q2)) / max(1, W(q4) / W(q2)): the last quarter's rms error over the
+    second's, discounted by the growth of the reference velocity's amplitude W between them, W(qk) =
+    max |omega_ref| from the start of the scored window to the end of quarter k (its running peak).
+    A chirp's or a starting ramp's rising speed is discounted; a constant-amplitude sine's is not,
+    whichever of its phases the quarters happen to cover (an rms over each quarter would discount
+    by up to 3x a 12 s window of the 0.05 Hz sine whose second quarter holds a reversal, and so
+    hide an error that grows 4x).
     """
     t = tr["time"]
     n = len(t)
@@ -202,7 +207,8 @@ def error_growth(tr: Mapping[str, np.ndarray], settle: float) -> tuple[float, fl
         return float("nan"), float("nan"), float("nan"), ()
     b1, b2, b3 = a + q, a + 2 * q, a + 3 * q
     e2, e4 = _rms(tr["error"], b1, b2), _rms(tr["error"], b3, n)
-    v2, v4 = _rms(tr["omega_ref"], b1, b2), _rms(tr["omega_ref"], b3, n)
+    w = np.abs(np.asarray(tr["omega_ref"], dtype=float))
+    v2, v4 = float(np.max(w[a:b2])), float(np.max(w[a:n]))
     ref_growth = v4 / v2 if v2 > 0 else 1.0
     g = (e4 / e2 if e2 > 0 else (math.inf if e4 > 0 else 1.0)) / max(1.0, ref_growth)
     return g, e4, e2, (float(t[b1]), float(t[b2]), float(t[b3]), float(t[n - 1]))

@@ -836,7 +836,7 @@ class Metrics:
     max_saturation_fraction: float = _p(0.05, "-", "largest acceptable fraction of scored time with the applied torque at the "
                                                    "drive limit", ge=0, le=1)
     max_error_growth: float = _p(2.0, "-", "largest acceptable rms error of the last quarter of the scored window over that "
-                                           "of its second quarter (discounted by the reference velocity's own growth)", gt=1)
+                                           "of its second quarter (discounted by the growth of the reference velocity's running peak)", gt=1)
     error_growth_floor: float = _p(1.0e-3, "rad", "error growth is not judged while the last quarter's rms error is below this",
                                    ge=0)
     error_growth_min_window: float = _p(2.0, "s", "error growth is not judged on a scored window shorter than this (a start-up "

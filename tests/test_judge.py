@@ -72,6 +72,39 @@ def test_error_growth_of_an_exponential_envelope_and_the_chirp_discount() -> Non
     assert g2 == pytest.approx(g / 2.0, rel=1e-9)
 
 
+def test_error_growth_is_not_discounted_by_a_constant_amplitude_sine_s_phase() -> None:
+    # 12 s of the built-in 0.05 Hz, 3 rad sine: its second quarter (3-6 s) holds the velocity reversal
+    # at 5 s, its last (9-12 s) the peak speed at 10 s, so the velocity's rms grows 3x between them
+    # while its amplitude does not. An error growing as exp(t/4) is an instability whatever the
+    # reference does: the growth must be that of the error alone (closed form), not a third of it.
+    n = 12000
+    t = np.arange(n) * DT
+    w = 3.0 * 2 * np.pi * 0.05 * np.cos(2 * np.pi * 0.05 * t)
+    sigma = 0.25
+    e = 1e-2 * np.exp(sigma * t) * np.sin(2 * np.pi * 2.0 * t)
+    g, *_ = M.error_growth(_traces(n, error=e, omega_ref=w), 0.0)
+    T = n * DT
+
+    def band(a: float, b: float) -> float:
+        return math.sqrt((math.exp(2 * sigma * b) - math.exp(2 * sigma * a)) / (2 * sigma * (b - a)) / 2)
+    want = band(0.75 * T, T) / band(0.25 * T, 0.5 * T)          # exp(1.5) = 4.5
+    assert want > 4.0
+    assert g == pytest.approx(want, rel=5e-3)
+    # a chirp-like reference whose velocity amplitude grows linearly from 1 to 4 rad/s, with an error
+    # proportional to it: discounted by the amplitude's growth from the 2nd quarter's end (2.5) to the
+    # run's (4), so an error that merely follows the speed is not judged as growing
+    env = 1.0 + 3.0 * t / T
+    wc = env * np.cos(2 * np.pi * 1.0 * t)
+    ec = 1e-2 * env * np.sin(2 * np.pi * 7.0 * t)
+    gc, *_ = M.error_growth(_traces(n, error=ec, omega_ref=wc), 0.0)
+
+    def ms(a: float, b: float) -> float:    # mean of env^2 over [a, b], closed form of a linear ramp
+        ea, eb = 1.0 + 3.0 * a / T, 1.0 + 3.0 * b / T
+        return (eb ** 3 - ea ** 3) / (3 * (eb - ea))
+    want_c = math.sqrt(ms(0.75 * T, T) / ms(0.25 * T, 0.5 * T)) / (4.0 / 2.5)
+    assert gc == pytest.approx(want_c, rel=5e-3) and gc < 1.2
+
+
 def test_chatter_is_the_rms_above_the_cutoff() -> None:
     n = 20000
     t = np.arange(n) * DT
