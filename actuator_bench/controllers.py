@@ -57,8 +57,8 @@ from .observers import (
 )
 from .ops import FLOAT, Batchable
 from .ops import stack as _stack
+from .scenario import EQ42_VARIANTS, Nominal, Scenario
 from .scenario import Controller as ControllerSection
-from .scenario import Nominal, Scenario
 from .sensors import Measurement
 
 #: every internal signal a built-in controller may report (each reports only those it has)
@@ -393,14 +393,6 @@ class Eq42(PD):
 
     def signal_values(self) -> tuple[Any, ...]:
         return (self.f_hat, self.fo.mu_hat, self.dz.j, self.w_hat)
-
-
-#: the structural choices of each eq (42) variant (``controller.eq42.*`` overrides them one by one)
-EQ42_VARIANTS: dict[str, dict[str, Any]] = {
-    "paper": dict(sign_source="measured", viscous_source="measured", keep_correction=False, dz_excitation="error"),
-    "paper_smooth": dict(sign_source="deadband", viscous_source="reference", keep_correction=True, dz_excitation="gap"),
-    "paper_smooth_w": dict(sign_source="deadband", viscous_source="reference", keep_correction=True, dz_excitation="gap"),
-}
 
 
 def _eq42(ctx: ControllerContext, kind: str, apply_w_hat: bool) -> Eq42:

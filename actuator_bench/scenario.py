@@ -564,6 +564,12 @@ EXPERIMENT_KINDS: tuple[str, ...] = ("identification",)
 _COMPENSATORS = ("lugre", "friedland_park", "dob", "backlash_inverse")
 _PD_FAMILY = ("pd", "paper", "paper_smooth", "paper_smooth_w", "coulomb_ff", "pd_equiv") + _COMPENSATORS
 _EQ42 = ("paper", "paper_smooth", "paper_smooth_w")
+#: the structural choices of each eq (42) variant (``controller.eq42.*`` overrides them one by one)
+EQ42_VARIANTS: dict[str, dict[str, Any]] = {
+    "paper": dict(sign_source="measured", viscous_source="measured", keep_correction=False, dz_excitation="error"),
+    "paper_smooth": dict(sign_source="deadband", viscous_source="reference", keep_correction=True, dz_excitation="gap"),
+    "paper_smooth_w": dict(sign_source="deadband", viscous_source="reference", keep_correction=True, dz_excitation="gap"),
+}
 _PID = ("pid", "pid_ff")
 
 
@@ -836,7 +842,8 @@ class Metrics:
     max_saturation_fraction: float = _p(0.05, "-", "largest acceptable fraction of scored time with the applied torque at the "
                                                    "drive limit", ge=0, le=1)
     max_error_growth: float = _p(2.0, "-", "largest acceptable rms error of the last quarter of the scored window over that "
-                                           "of its second quarter (discounted by the growth of the reference velocity's running peak)", gt=1)
+                                           "of its second quarter (discounted by the growth of the reference velocity's "
+                                           "running peak)", gt=1)
     error_growth_floor: float = _p(1.0e-3, "rad", "error growth is not judged while the last quarter's rms error is below this",
                                    ge=0)
     error_growth_min_window: float = _p(2.0, "s", "error growth is not judged on a scored window shorter than this (a start-up "
@@ -883,7 +890,7 @@ class Scenario:
         gain that did not run); the nominal section is written in full. Loading the text again gives
         this scenario.
         """
-        return _dump_yaml(self, kind=self.controller.kind)
+        return _dump_yaml(self, kind=self.controller.kind, omit=controller_keys_unread(self.controller))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -1312,6 +1319,39 @@ def controller_keys_used(kind: str) -> tuple[str, ...]:
     return tuple(out)
 
 
+#: keys a kind declares but reads only under a setting (:func:`controller_keys_unread`)
+CONDITIONAL_KEYS = frozenset({"controller.observer.velocity_deadband"})
+
+
+def controller_keys_unread(c: Controller) -> frozenset[str]:
+    """The keys :func:`controller_keys_used` lists for ``c.kind`` that ``c``'s other settings leave unread.
+
+    ``controller.observer.velocity_deadband`` is read only with the friction sign from a deadband
+    (``eq42.sign_source`` deadband, the smooth variants' own; ``paper`` takes the measured sign).
+    """
+    out: set[str] = set()
+    if c.kind in EQ42_VARIANTS and (c.eq42.sign_source or EQ42_VARIANTS[c.kind]["sign_source"]) != "deadband":
+        out.add("controller.observer.velocity_deadband")
+    return frozenset(out)
+
+
+def check_conditional_keys(keys: Any, c: Controller, kinds: tuple[str, ...], raw: Mapping[str, Any], origin: str) -> None:
+    """Refuse a key in ``keys`` that each of ``kinds`` either does not read or leaves unread with ``c``'s
+    other settings (:func:`controller_keys_unread`), in one line naming the setting that makes it read."""
+    def unread(key: str, kind: str) -> bool:
+        return key not in controller_keys_used(kind) or key in controller_keys_unread(dataclasses.replace(c, kind=kind))
+
+    for key in sorted(set(keys)):
+        if key not in CONDITIONAL_KEYS or not kinds or not all(unread(key, k) for k in kinds):
+            continue
+        own = EQ42_VARIANTS.get(c.kind, {}).get("sign_source")
+        sign = c.eq42.sign_source or (f"{own}, {c.kind}'s own" if own else "none")
+        raise ScenarioError(key, _lookup(raw, key),
+                            f"a key controller.kind {', '.join(kinds)} reads with its settings (set in {origin}; it is "
+                            f"read only with controller.eq42.sign_source deadband, here {sign}): remove it or set "
+                            "controller.eq42.sign_source=deadband")
+
+
 def _leaf_keys(value: Any, prefix: str) -> list[str]:
     if isinstance(value, Mapping) and value:
         return [k for sub, v in value.items() for k in _leaf_keys(v, f"{prefix}.{sub}")]
@@ -1580,6 +1620,9 @@ def scenario_from_dict(raw: Mapping[str, Any], overrides: list[str] | tuple[str,
     if isinstance(written_kind, str) and (written_kind in CONTROLLER_KINDS or plugins.is_import_path(written_kind)):
         check_controller_keys(file_keys, (written_kind,), written, "the scenario, for its controller.kind")
     check_controller_keys(set_keys, kinds if kinds is not None else (sc.controller.kind,), written, "--set")
+    if isinstance(written_kind, str) and written_kind == sc.controller.kind:
+        check_conditional_keys(file_keys, sc.controller, (written_kind,), written, "the scenario, for its controller.kind")
+    check_conditional_keys(set_keys, sc.controller, kinds if kinds is not None else (sc.controller.kind,), written, "--set")
     return sc
 
 
@@ -1630,18 +1673,19 @@ def key_types(key: str) -> frozenset[str]:
 # dumping
 
 
-def _dump_yaml(obj: Any, indent: int = 0, kind: str | None = None, prefix: str = "") -> str:
+def _dump_yaml(obj: Any, indent: int = 0, kind: str | None = None, prefix: str = "",
+               omit: frozenset[str] = frozenset()) -> str:
     lines: list[str] = []
     pad = "  " * indent
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         key = f"{prefix}{f.name}"
-        if key.startswith("controller.") and kind is not None and key not in _used_or_sections(kind):
+        if key.startswith("controller.") and kind is not None and (key not in _used_or_sections(kind) or key in omit):
             continue
         if dataclasses.is_dataclass(value):
             doc = (type(value).__doc__ or "").strip().splitlines()[0]
             lines.append(f"{pad}{f.name}:  # {doc}")
-            lines.append(_dump_yaml(value, indent + 1, kind, key + "."))
+            lines.append(_dump_yaml(value, indent + 1, kind, key + ".", omit))
         elif isinstance(value, tuple) and value and dataclasses.is_dataclass(value[0]):
             lines.append(f"{pad}{f.name}:  # {f.metadata.get('doc', '')}")
             for item in value:

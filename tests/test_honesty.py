@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from actuator_bench.controllers import EQ42_VARIANTS, REGISTRY, ControllerContext, context_of, make_controller
+from actuator_bench.errors import ScenarioError
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import CONTROLLER_KINDS, Controller, Scenario, _field_meta, controller_keys_used, load_scenario
 from actuator_bench.sensors import Measurement, SensorBank
@@ -248,3 +249,40 @@ def test_each_kind_reads_the_keys_it_declares_and_no_other(kind: str) -> None:
             assert not same, f"{kind} declares {key} but does not read it"
         else:
             assert same, f"{kind} reads {key} without declaring it"
+
+
+@pytest.mark.parametrize("kind", ["paper", "paper_smooth"])
+def test_a_key_the_settings_leave_unread_is_refused_and_not_written(kind: str) -> None:
+    # the commands decide: with each friction-sign source, does the velocity deadband change them?
+    key = "controller.observer.velocity_deadband"
+    base = ["sim.duration=1.2", "metrics.settle=0", f"controller.kind={kind}", "reference.frequency=1.0",
+            "reference.amplitude=0.3", "controller.kp=200", "controller.kd=20", "controller.gains_referred_to=output"]
+    sc = load_scenario("paper_experiment", base)
+    tr = run_scenario(sc).traces
+    for source in ("measured", "deadband", "reference"):
+        ctx = context_of(sc)
+        c = dataclasses.replace(ctx.controller, eq42=dataclasses.replace(ctx.controller.eq42, sign_source=source))
+        u0, _ = replay(sc, dataclasses.replace(ctx, controller=c), tr["theta_load"], tr["theta_motor"])
+        c2 = dataclasses.replace(c, observer=dataclasses.replace(c.observer, velocity_deadband=0.2))
+        u1, _ = replay(sc, dataclasses.replace(ctx, controller=c2), tr["theta_load"], tr["theta_motor"])
+        read = not np.array_equal(u0.view(np.int64), u1.view(np.int64))
+        assert read == (source == "deadband")
+        over = [*base, f"controller.eq42.sign_source={source}", f"{key}=0.2"]
+        if read:
+            sc2 = load_scenario("paper_experiment", over)
+            assert sc2.controller.observer.velocity_deadband == 0.2 and "velocity_deadband: 0.2" in sc2.to_yaml()
+        else:
+            with pytest.raises(ScenarioError, match=r"velocity_deadband.*sign_source deadband"):
+                load_scenario("paper_experiment", over)
+            # nor is it written: the resolved file loads again (with the key in it, it would be refused)
+            text = load_scenario("paper_experiment", over[:-1]).to_yaml()
+            assert "velocity_deadband:" not in text
+    # the literal paper's own measured sign: refused without naming eq42, and its scenario.yaml omits the key
+    with pytest.raises(ScenarioError, match="measured, paper's own"):
+        load_scenario("paper_simulation", ["controller.kind=paper", f"{key}=0.05"])
+    assert "velocity_deadband:" not in load_scenario("paper_simulation", ["controller.kind=paper"]).to_yaml()
+    # compare/sweep: refused only if no kind run reads it
+    load_scenario("paper_simulation", [f"{key}=0.05"], kinds=("paper", "paper_smooth"))
+    with pytest.raises(ScenarioError):
+        load_scenario("paper_simulation", [f"{key}=0.05", "controller.eq42.sign_source=measured"],
+                      kinds=("paper", "paper_smooth", "pd"))
