@@ -12,7 +12,7 @@ from actuator_bench.controllers import REGISTRY, make_batch_controller, make_con
 from actuator_bench.observers import DeadZoneObserver, FrictionObserver, TransmittedTorqueObserver
 from actuator_bench.ops import ARRAY, FLOAT, of
 from actuator_bench.ops import stack as stack_objects
-from actuator_bench.scenario import controller_keys_used, load_scenario
+from actuator_bench.scenario import Controller, controller_keys_unread, controller_keys_used, load_scenario
 from actuator_bench.sensors import Measurement
 
 FIELDS = ("time", "theta_load", "theta_motor", "omega_load", "omega_motor", "theta_ref", "omega_ref", "alpha_ref")
@@ -42,8 +42,8 @@ OVERRIDES = (
 
 
 def overrides_for(kind: str, ov: list[str]) -> list[str]:
-    """``ov`` without the controller keys ``kind`` does not read."""
-    used = set(controller_keys_used(kind))
+    """``ov`` without the controller keys ``kind`` does not read (with its own settings: none of ``ov`` sets eq42)."""
+    used = set(controller_keys_used(kind)) - controller_keys_unread(Controller(kind=kind))
     return [o for o in ov if not o.startswith("controller.") or o.split("=")[0] in used]
 
 
