@@ -11,8 +11,13 @@ that is the torque applied). Velocities and accelerations are computed offline f
 
 What each parameter is estimated from (output shaft; theta_r = theta_motor/gear_ratio):
 
-* **friction** alpha0, alpha1, alpha2, beta of eq (2): on each plateau the load floats in the play
-  and transmits nothing, so the mean command is F(v), v the plateau's velocity (slope of theta_r).
+* **friction** alpha0, alpha1, alpha2, beta of eq (2): the load has no friction of its own, so over
+  a plateau's window the train's momentum balance gives mean(u) = F(v) + J_L*x (+ the reducer's small
+  momentum term, an uncertainty), v the plateau's velocity (slope of theta_r) and x the load's
+  velocity change per second. Where the load floats in the play (its reading one straight line
+  within its noise) x = 0 exactly; where it bounces between the flanks (a plant whose Stribeck slope
+  alpha1*beta exceeds alpha2 makes the servo ring at each slow passage) x comes from line fits at
+  the window's ends and J_L is fitted with the friction (when three plateaus or more need it).
   Weighted nonlinear least squares of eq (2) on the 2*levels points (``scipy.optimize.least_squares``),
   covariance s^2 (J^T W J)^-1 scaled by the reduced chi^2 when that exceeds 1 (the plateaus are
   independent experiments; their scatter beyond the within-plateau noise is model and transient
@@ -23,7 +28,9 @@ What each parameter is estimated from (output shaft; theta_r = theta_motor/gear_
   u = J_r*theta_r'' + F(w_r). Projected on the oscillation's fundamental over blocks of two periods,
   the friction (an even function of time for a symmetric motion) drops out of the component in
   phase with the position, leaving J_r = -<u - F_hat, theta_1>/(w^2 <theta_1, theta_1>). The
-  interval is Student's t over the blocks, plus the friction covariance propagated.
+  interval is Student's t over the blocks, plus the friction covariance propagated. J_r is not
+  determined when the measured deflection over the oscillation reached the play's lower 95 % bound
+  (the reducer hit the load: a play too narrow for ``gap_amplitude``) or the play is not determined.
 * **backlash** K, j0 (and the encoders' offset delta0): in contact the transmitted torque
   C = J_r*theta_r'' - u + F(w_r) and the measured deflection d = theta_load - theta_r obey
   C = K*(d - delta0 - j0*sign C). Linear least squares in (K, K*delta0, K*j0) on the samples where
@@ -74,6 +81,11 @@ SG_ORDER = 3
 IMPLICIT_DAMPING = ("euler", "implicit", "implicitfast")
 #: cut-off of the zero-phase low-pass the contact regression runs on [Hz]
 CONTACT_FILTER_HZ = 25.0
+#: share of a plateau's analysed window over which each end velocity is fitted (the momentum correction)
+PLATEAU_END_FIT = 0.1
+#: floor of a plateau mean's standard error, relative to the mean command (the simulation's own consistency:
+#: with ideal encoders a floating plateau's batch means agree to ~1e-8 and two such plateaus would pin the fit)
+SE_FLOOR = 1e-5
 
 
 @dataclass
@@ -206,7 +218,7 @@ def estimate(traces: Mapping[str, np.ndarray], sc: Scenario) -> Identified:
     gear = sc.plant.gear_ratio
     h = sc.sim.timestep if sc.sim.integrator in IMPLICIT_DAMPING else 0.0
     return _Estimator(meas, plan, gear, sc.plant.motors.count, sc.nominal.motors.rotor_inertia,
-                      sc.nominal.reducer_inertia, h).run()
+                      sc.nominal.reducer_inertia, h, sc.nominal.load_inertia).run()
 
 
 def tustin_jacobian(v: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -219,7 +231,8 @@ def tustin_jacobian(v: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 class _Estimator:
     def __init__(self, meas: dict[str, np.ndarray], plan: ExperimentPlan, gear: float, count: int,
-                 rotor_nominal: float, gear_inertia_nominal: float, implicit_h: float = 0.0) -> None:
+                 rotor_nominal: float, gear_inertia_nominal: float, implicit_h: float = 0.0,
+                 load_inertia_nominal: float = math.nan) -> None:
         self.plan = plan
         self.t = meas["time"]
         n = self.t.size
@@ -244,57 +257,97 @@ class _Estimator:
         self.sliding = (np.abs(self.w_s) > self.w_th) & (np.abs(self.w_r) > max(1e-3, 3.0 * q / SG_WINDOW)) & \
             (np.sign(self.w_r) == np.sign(self.w_s))
         self.implicit_h = implicit_h
+        # the nominal load inertia: weights the plateaus' load-momentum uncertainty (and their correction
+        # when too few plateaus saw the load move to fit it)
+        self.jl_used = load_inertia_nominal
         self.diag: dict[str, Any] = {}
 
     def mask(self, a: float, b: float) -> np.ndarray:
         return (self.t >= a) & (self.t < b)
 
     # ---- friction from the plateaus
-    def plateaus(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Per plateau: velocity (slope of theta_r), mean command, its standard error (10 batch means), and
-        two systematic terms of the mean: the reducer's momentum change over the window per second (nominal
-        reducer-side inertia) and the variance of the reducer velocity (for the curvature of eq (2))."""
-        v, f, se, mom, var = [], [], [], [], []
+    def plateaus(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per plateau: velocity (slope of theta_r), mean command, its standard error, two systematic terms
+        and the load's velocity change per second (0 when the load floated).
+
+        The load has no friction of its own, so over a window the whole train's momentum balance is
+        exact whatever the play does: mean(u) = mean(F(w_r)) + (J_r*dw_r + J_L*dw_L)/window. A load that
+        floats without touching keeps its velocity (dw_L = 0); one that bounces between the flanks (a
+        plant whose Stribeck slope alpha1*beta exceeds alpha2 makes the reducer ring at every slow
+        passage and kicks it) transmits its momentum change: x = dw_L/window, whose coefficient J_L
+        :meth:`friction` fits with the friction. Returned: v, mean(u), the batch-means standard error
+        combined with the end velocities' fit errors (times the nominal J_L), the reducer momentum term
+        (nominal J_r, an uncertainty), the variance of w_r (for eq (2)'s curvature) and x."""
+        v, f, se, mom, var, corr = [], [], [], [], [], []
         jr_nom = self.gear_inertia_nominal + self.count * self.rotor_nominal * self.gear ** 2
+        jl = self.jl_used if math.isfinite(self.jl_used) else 0.0
         for i in range(2 * self.plan.levels):
             a, b = self.plan.plateau(i)
             a = a + 0.3 * (b - a)
+            h = PLATEAU_END_FIT * (b - a)
+            # end velocities: line fits over [a, a+h) and [b-h, b); the balance holds between their centres
+            w_ra, s_ra = self._velocity_se(self.th_r, a, a + h)
+            w_rb, s_rb = self._velocity_se(self.th_r, b - h, b)
+            w_la, s_la = self._velocity_se(self.th_l, a, a + h)
+            w_lb, s_lb = self._velocity_se(self.th_l, b - h, b)
+            a, b = a + 0.5 * h, b - 0.5 * h
             m = self.mask(a, b)
             tt = self.t[m]
             slope = np.polyfit(tt - tt.mean(), self.th_r[m], 1)[0]
             uu = self.u[m]
             nb = 10
             bm = np.array([c.mean() for c in np.array_split(uu, nb)])
+            if self._load_floats(a - 0.5 * h, b + 0.5 * h):
+                x = sx = 0.0           # free, frictionless load: its velocity is constant, dw_L = 0 exactly
+            else:
+                x = (w_lb - w_la) / (b - a)
+                sx = math.hypot(s_la, s_lb) / (b - a)
             v.append(slope)
             f.append(uu.mean())
-            se.append(max(bm.std(ddof=1) / math.sqrt(nb), 1e-9 * max(1.0, abs(uu.mean()))))
-            h = 0.1 * (b - a)
-            dw = self._velocity(self.th_r, b - h, b) - self._velocity(self.th_r, a, a + h)
-            mom.append(jr_nom * dw / (b - a))
+            corr.append(x)
+            se.append(math.sqrt(max(bm.std(ddof=1) / math.sqrt(nb), SE_FLOOR * max(1.0, abs(uu.mean()))) ** 2
+                                + (jl * sx) ** 2))
+            mom.append(jr_nom * (w_rb - w_ra) / (b - a))
             var.append(float(np.var(self.w_r[m])))
-        return np.array(v), np.array(f), np.array(se), np.array(mom), np.array(var)
+        return np.array(v), np.array(f), np.array(se), np.array(mom), np.array(var), np.array(corr)
 
     def friction(self) -> None:
-        v, f, se_stat, mom, wvar = self.plateaus()
+        v, f, se_stat, mom, wvar, x = self.plateaus()
         se = se_stat
-        self.diag["plateaus"] = {"velocity": v, "mean_torque": f, "standard_error": se}
+        # the load's momentum change enters as J_L*x: J_L is fitted with the friction when at least three
+        # plateaus saw the load hit a flank, else held at the nominal (it then multiplies (nearly) nothing)
+        free_jl = int(np.count_nonzero(x)) >= 3
+        jl_nom = self.jl_used if math.isfinite(self.jl_used) else 0.0
+        npar = 5 if free_jl else 4
+        self.diag["plateaus"] = {"velocity": v, "mean_torque": f, "standard_error": se, "load_velocity_rate": x,
+                                 "load_inertia_fitted": free_jl}
+
+        def full(p: np.ndarray) -> np.ndarray:
+            return p if free_jl else np.append(p, jl_nom)
 
         def resid(p: np.ndarray) -> np.ndarray:
-            return (tustin_friction(v, *p) - f) / se
+            q = full(p)
+            return (tustin_friction(v, *q[:4]) + q[4] * x - f) / se
 
         def jac(p: np.ndarray) -> np.ndarray:
-            return tustin_jacobian(v, p) / se[:, None]
+            J = tustin_jacobian(v, full(p)[:4])
+            if free_jl:
+                J = np.column_stack([J, x])
+            return J / se[:, None]
 
         best = None
         sgn, av = np.sign(v), np.abs(v)
-        for beta in np.logspace(-1, 3.5, 91):   # separable: linear in the alphas for each beta
-            X = np.column_stack([sgn, sgn * np.exp(-beta * av), v]) / se[:, None]
-            coef, *_ = np.linalg.lstsq(X, f / se, rcond=None)
+        for beta in np.logspace(-1, 3.5, 91):   # separable: linear in the alphas (and J_L) for each beta
+            cols = [sgn, sgn * np.exp(-beta * av), v] + ([x] if free_jl else [])
+            X = np.column_stack(cols) / se[:, None]
+            rhs = (f - (0.0 if free_jl else jl_nom * x)) / se
+            coef, *_ = np.linalg.lstsq(X, rhs, rcond=None)
             coef = np.maximum(coef, 0.0)
-            r = float(np.sum((X @ coef - f / se) ** 2))
+            r = float(np.sum((X @ coef - rhs) ** 2))
             if best is None or r < best[0]:
-                best = (r, np.array([*coef, beta]))
+                best = (r, np.array([*coef[:3], beta, *coef[3:]]))
         assert best is not None
+
         def fit(x0: np.ndarray) -> Any:
             return optimize.least_squares(resid, x0, jac=jac, bounds=(0.0, np.inf), method="trf", x_scale="jac",
                                           xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000)
@@ -307,14 +360,18 @@ class _Estimator:
         se = np.sqrt(se_stat ** 2 + mom ** 2 + curv ** 2)
         self.diag["plateaus"].update({"standard_error": se, "momentum_term": mom, "curvature_term": curv})
         sol = fit(q)
-        p = sol.x
-        J = jac(p)
-        dof = v.size - 4
+        p5 = sol.x
+        J = jac(p5)
+        dof = v.size - npar
         chi2 = float(np.sum(sol.fun ** 2)) / dof
         scale = max(chi2, 1.0)
-        cov = np.linalg.pinv(J.T @ J) * scale
+        cov5 = np.linalg.pinv(J.T @ J) * scale
+        p, cov = p5[:4], cov5[:4, :4]
+        self.diag["plateaus"]["load_inertia"] = float(full(p5)[4])
         self.fric_p, self.fric_cov = p, cov
         self.diag["friction_fit"] = {"reduced_chi2": chi2, "dof": dof, "covariance": cov}
+        if free_jl:
+            self.diag["friction_fit"]["load_inertia_sd"] = math.sqrt(max(float(cov5[4, 4]), 0.0))
         names = ("alpha0", "alpha1", "alpha2", "beta")
         est = [Estimate(float(p[k]), _interval(float(p[k]), math.sqrt(max(cov[k, k], 0.0)), dof)) for k in range(4)]
         for e, nm in zip(est, names):
@@ -467,6 +524,33 @@ class _Estimator:
         tt = self.t[m]
         return float(np.polyfit(tt - tt.mean(), th[m], 1)[0])
 
+    def _load_floats(self, t0: float, t1: float, pieces: int = 10) -> bool:
+        """The load reading over [t0, t1) is one straight line within its noise: no contact changed its velocity.
+
+        Residual variance of one line fit against the pooled residual variance of ``pieces`` separate line
+        fits (the reading's own noise and quantisation): a contact's kink makes the first exceed the second
+        (threshold 4x, i.e. twice the noise in rms; an absolute floor of (1e-9 rad)^2 for ideal encoders)."""
+        m = np.flatnonzero(self.mask(t0, t1))
+        tt, th = self.t[m] - self.t[m].mean(), self.th_l[m]
+        r = th - np.polyval(np.polyfit(tt, th, 1), tt)
+        full = float(r @ r) / max(r.size - 2, 1)
+        ss, dof = 0.0, 0
+        for seg in np.array_split(np.arange(m.size), pieces):
+            ts = tt[seg]
+            rs = th[seg] - np.polyval(np.polyfit(ts, th[seg], 1), ts)
+            ss += float(rs @ rs)
+            dof += seg.size - 2
+        return full <= 4.0 * ss / max(dof, 1) + 1e-18
+
+    def _velocity_se(self, th: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+        """Slope of a line fit of ``th`` over [t0, t1) and its standard error from the residuals [rad/s]."""
+        m = self.mask(t0, t1)
+        tt = self.t[m] - self.t[m].mean()
+        coef = np.polyfit(tt, th[m], 1)
+        r = th[m] - np.polyval(coef, tt)
+        s2 = float(r @ r) / max(tt.size - 2, 1)
+        return float(coef[0]), math.sqrt(s2 / float(tt @ tt))
+
     def load(self) -> None:
         plan = self.plan
         n = plan.levels
@@ -505,11 +589,36 @@ class _Estimator:
                                      "per_step": z / x}
         self.jl = Estimate(jl, _interval(jl, math.sqrt(var), m - 1)).check("load inertia")
 
+    def check_oscillation_inside_play(self) -> None:
+        """Mark J_r undetermined unless the oscillation provably stayed off both flanks.
+
+        J_r comes from u = J_r*theta_r'' + F(w_r), true only while the load floats: the measured
+        deflection theta_load - theta_r over the oscillation must stay inside delta0 +- j0 (j0's lower
+        95 % bound). When the play is not determined there is nothing to check against."""
+        if not self.jr.determined:
+            return
+        a, b = self.plan.oscillation
+        m = self.mask(a, b)
+        d = self.th_l[m] - self.th_r[m]
+        if not self.half_width.determined:
+            self.jr.determined = False
+            self.jr.reason = ("reducer-side inertia: the play is not determined, so nothing shows that the "
+                              "oscillation stayed inside it (the load floating)")
+            return
+        reach = float(np.max(np.abs(d - self.delta0)))
+        self.diag["reducer_side_inertia"]["deflection_reach"] = reach
+        if reach >= self.half_width.ci95[0]:
+            self.jr.determined = False
+            self.jr.reason = (f"reducer-side inertia: the oscillation reached {reach:.3g} rad from the play's centre, "
+                              f"not inside the half-width {self.half_width.value:.3g} rad (the load was hit); lower "
+                              "controller.identification.gap_amplitude")
+
     def run(self) -> Identified:
         self.friction()
         self.reducer_side()
         self.backlash()
         self.load()
+        self.check_oscillation_inside_play()
         reflected = self.count * self.rotor_nominal * self.gear ** 2
         g = self.jr.value - reflected
         gear_est = Estimate(g, (self.jr.ci95[0] - reflected, self.jr.ci95[1] - reflected), self.jr.determined,

@@ -20,6 +20,7 @@ import yaml
 
 from actuator_bench.controllers import context_of, experiment_plan
 from actuator_bench.identify import MEASURED, estimate, experiment_scenario, identify
+from actuator_bench.laws import tustin_friction
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import load_scenario, nominal_overrides
 
@@ -180,3 +181,52 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], key: str) -> None:
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and key in r.stderr and "Traceback" not in r.stderr
     assert not Path("/tmp/never_written_identify").exists()
+
+
+def test_a_load_bouncing_in_the_play_is_balanced_by_its_momentum() -> None:
+    # alpha1*beta = 30 N*m*s/rad against alpha2 = 2: eq (2) falls steeply at low speed, the servo rings at each slow
+    # passage and the load, frictionless, bounces from flank to flank on most plateaus: the mean command is then
+    # F(v) + J_L*dv_L/window, not F(v) (without the load's momentum the estimates were off by 10-80 % with
+    # intervals of +-0.1 %). Checked against eq (2) with the plant's values: the plateaus the load bounced on
+    # agree with F(v) once J_L*x is taken off, and the estimates are within the sensors' 10 %.
+    sc = load_scenario("paper_experiment", ["plant.friction.coulomb=5", "plant.friction.stiction=2.5",
+                                            "plant.friction.viscous=2", "plant.friction.stribeck=12",
+                                            "plant.load_inertia=7.5", "plant.reducer_inertia=0.02"],
+                       kinds=("identification",))
+    ident, _ = identify(sc)
+    d = ident.diagnostics["plateaus"]
+    x = np.asarray(d["load_velocity_rate"])
+    assert d["load_inertia_fitted"] and np.count_nonzero(x) >= 6   # it bounced on most plateaus
+    f = sc.plant.friction
+    truth_f = tustin_friction(np.asarray(d["velocity"]), f.coulomb, f.stiction, f.viscous, f.stribeck)
+    raw = np.abs(np.asarray(d["mean_torque"]) - truth_f)
+    corrected = np.abs(np.asarray(d["mean_torque"]) - d["load_inertia"] * x - truth_f)
+    bounced = x != 0
+    assert np.median(raw[bounced]) > 0.2 and np.median(corrected[bounced]) < 0.1 * np.median(raw[bounced])
+    assert abs(d["load_inertia"] - 7.5) < 0.15 * 7.5   # the J_L the plateaus imply is the load's
+    for name, v in (("coulomb", 5.0), ("stiction", 2.5), ("viscous", 2.0), ("stribeck", 12.0)):
+        e = getattr(ident, name)
+        if name != "viscous" or e.determined:   # alpha2 = 2 is small beside the bounces: may be undetermined
+            assert e.determined and abs(e.value - v) < 0.1 * v and e.ci95[0] <= v <= e.ci95[1], (name, e, v)
+
+
+def test_an_oscillation_that_hits_the_flanks_leaves_the_reducer_inertia_undetermined() -> None:
+    # j0 = 3 mrad: the oscillation inside the play (half the measured half-width, centred on a tracker of the
+    # coasting load) reaches the flank, so u = J_r*theta_r'' + F(w_r) does not hold there (J_r was 5 % off with
+    # an interval of +-0.1 %); the truth trace says whether the flank was reached, the estimator must agree
+    sc = load_scenario("paper_simulation", ["plant.friction.coulomb=3", "plant.friction.stiction=0.5",
+                                            "plant.friction.viscous=5", "plant.friction.stribeck=25",
+                                            "plant.backlash.half_width=0.003", "plant.backlash.stiffness=2e4",
+                                            "plant.load_inertia=5", "plant.reducer_inertia=0.008"],
+                       kinds=("identification",))
+    ident, res = identify(sc)
+    plan = experiment_plan(experiment_scenario(sc).controller)
+    a, b = plan.oscillation
+    m = (res.traces["time"] >= a) & (res.traces["time"] < b)
+    assert np.max(np.abs(res.traces["delta_theta"][m])) >= 0.003       # it did reach a flank (truth)
+    assert not ident.reducer_side_inertia.determined and "oscillation reached" in ident.reducer_side_inertia.reason
+    assert not ident.reducer_inertia.determined
+    # what the oscillation does not feed stays determined and accurate (ideal encoders: 5 %)
+    for name, v in (("coulomb", 3.0), ("viscous", 5.0), ("half_width", 0.003), ("load_inertia", 5.0)):
+        e = getattr(ident, name)
+        assert e.determined and abs(e.value - v) < 0.05 * v, (name, e, v)
