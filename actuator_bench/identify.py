@@ -154,8 +154,10 @@ class Identified:
                              "viscous": self.viscous.to_json(), "stribeck": self.stribeck.to_json()},
                 "backlash": {"half_width": self.half_width.to_json(), "stiffness": self.stiffness.to_json()},
                 "load_inertia": self.load_inertia.to_json(),
-                "reducer_inertia": self.reducer_side_inertia.to_json(),
-                "output_gear_inertia": self.reducer_inertia.to_json(),
+                # the keys mean what the scenario's keys of the same names mean (plant./nominal.reducer_inertia:
+                # the output gear), as in nominal.yaml; the reducer-side total is what the data see
+                "reducer_inertia": self.reducer_inertia.to_json(),
+                "reducer_side_inertia": self.reducer_side_inertia.to_json(),
                 "units": {"coulomb": "N*m", "stiction": "N*m", "viscous": "N*m*s/rad", "stribeck": "s/rad",
                           "half_width": "rad", "stiffness": "N*m/rad", "inertia": "kg*m^2 (output shaft)"},
                 "diagnostics": _jsonable(self.diagnostics)}

@@ -119,7 +119,9 @@ def test_identified_json_and_nominal_yaml_through_the_cli(tmp_path) -> None:
     doc = json.loads((out / "identified.json").read_text())
     assert set(doc["friction"]) == {"coulomb", "stiction", "viscous", "stribeck"}
     assert set(doc["backlash"]) == {"half_width", "stiffness"}
-    for e in [*doc["friction"].values(), *doc["backlash"].values(), doc["load_inertia"], doc["reducer_inertia"]]:
+    assert set(doc) >= {"friction", "backlash", "load_inertia", "reducer_inertia", "reducer_side_inertia"}
+    for e in [*doc["friction"].values(), *doc["backlash"].values(), doc["load_inertia"], doc["reducer_inertia"],
+              doc["reducer_side_inertia"]]:
         assert set(e) >= {"value", "ci95", "determined"} and len(e["ci95"]) == 2 and e["determined"] is True
         assert e["ci95"][0] <= e["value"] <= e["ci95"][1]
     assert abs(doc["friction"]["coulomb"]["value"] - 6.5) < 0.05 * 6.5
@@ -132,10 +134,13 @@ def test_identified_json_and_nominal_yaml_through_the_cli(tmp_path) -> None:
     default = load_scenario("paper_simulation").nominal.friction.coulomb
     assert nom.friction.coulomb == doc["friction"]["coulomb"]["value"] != default
     assert nom.load_inertia == doc["load_inertia"]["value"]
-    # reducer_inertia = reducer-side inertia - the nominal rotors reflected
+    # reducer_inertia means what plant./nominal.reducer_inertia mean, the output gear: the reducer-side inertia
+    # (what the data see) minus the nominal rotors reflected; nominal.yaml carries the same number
     reflected = 6 * 1.42e-5 * 50.0 ** 2
-    assert math.isclose(nom.reducer_inertia, doc["reducer_inertia"]["value"] - reflected, rel_tol=1e-12)
-    assert abs(nom.reducer_inertia - 0.01) < 0.2 * 0.01
+    assert nom.reducer_inertia == doc["reducer_inertia"]["value"]
+    assert math.isclose(nom.reducer_inertia, doc["reducer_side_inertia"]["value"] - reflected, rel_tol=1e-12)
+    assert abs(doc["reducer_inertia"]["value"] - 0.01) < 0.05 * 0.01      # the plant's output gear
+    assert abs(doc["reducer_side_inertia"]["value"] - (0.01 + reflected)) < 0.01 * (0.01 + reflected)
     # --nominal on run: the same beliefs
     r = subprocess.run([sys.executable, "-m", "actuator_bench", "run", "paper_simulation", "--nominal",
                         str(out / "nominal.yaml"), "--set", "sim.duration=0.2", "--set", "controller.kind=coulomb_ff",
