@@ -83,6 +83,10 @@ IMPLICIT_DAMPING = ("euler", "implicit", "implicitfast")
 CONTACT_FILTER_HZ = 25.0
 #: share of a plateau's analysed window over which each end velocity is fitted (the momentum correction)
 PLATEAU_END_FIT = 0.1
+#: an oscillation block counts for J_r only if the reducer's speed stays above this share of max_velocity
+STOP_FRACTION = 0.02
+#: fewest such blocks (of two periods) J_r is estimated from
+MIN_BLOCKS = 5
 #: floor of a plateau mean's standard error, relative to the mean command (the simulation's own consistency:
 #: with ideal encoders a floating plateau's batch means agree to ~1e-8 and two such plateaus would pin the fit)
 SE_FLOOR = 1e-5
@@ -411,12 +415,20 @@ class _Estimator:
         nblk = int(math.floor((b - a) / (cycles * per)))
         wg = 2 * math.pi * plan.gap_frequency
         m_all = self.mask(a, a + nblk * cycles * per)
-
+        # blocks in which the reducer kept sliding: where it stops (a servo that overshoots the planned
+        # amplitude), friction is the unknown holding torque and the time symmetry the projection rests on
+        # is lost (stick-slip is not reversible)
+        v_stop = STOP_FRACTION * plan.max_velocity
+        blocks = sliding = [k for k in range(nblk)
+                  if np.min(np.abs(self.w_r[self.mask(a + k * cycles * per, a + (k + 1) * cycles * per)])) > v_stop]
+        stopped = len(blocks) < MIN_BLOCKS
+        if stopped:   # the value from every block (the play's and the load's estimates use it), not determined
+            blocks = list(range(nblk))
 
         def block_estimates(p: np.ndarray) -> np.ndarray:
             y = self.u - self.fhat(self.w_r, p)
             out = []
-            for k in range(nblk):
+            for k in blocks:
                 m = self.mask(a + k * cycles * per, a + (k + 1) * cycles * per)
                 tt = self.t[m] - self.t[m].mean()
                 X = np.column_stack([np.ones_like(tt), tt, np.sin(wg * self.t[m]), np.cos(wg * self.t[m])])
@@ -440,7 +452,13 @@ class _Estimator:
         amp = float(np.std(self.th_r[m_all] - np.polyval(np.polyfit(self.t[m_all], self.th_r[m_all], 1),
                                                          self.t[m_all])) * math.sqrt(2))
         self.diag["reducer_side_inertia"] = {"blocks": jb, "oscillation_amplitude": amp,
-                                             "implicit_damping_term": h_a2}
+                                             "implicit_damping_term": h_a2, "sliding_blocks": len(sliding),
+                                             "blocks_total": nblk}
+        if stopped:
+            est.determined = False
+            est.reason = (f"reducer-side inertia: the reducer came within {v_stop:g} rad/s of rest in "
+                          f"{nblk - len(sliding)} of the oscillation's {nblk} blocks (it must slide throughout; lower "
+                          "controller.identification.gap_amplitude)")
         self.jr = est.check("reducer-side inertia")
         self.jr_var = var
 

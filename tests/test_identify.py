@@ -235,3 +235,26 @@ def test_an_oscillation_that_hits_the_flanks_leaves_the_reducer_inertia_undeterm
     for name, v in (("coulomb", 3.0), ("viscous", 5.0), ("half_width", 0.003), ("load_inertia", 5.0)):
         e = getattr(ident, name)
         assert e.determined and abs(e.value - v) < 0.05 * v, (name, e, v)
+
+
+def test_an_oscillation_in_which_the_reducer_stops_leaves_the_reducer_inertia_undetermined() -> None:
+    # the servo overshoots the planned amplitude (capped at 0.7*max_velocity) through the 50 Hz velocity filter:
+    # on this plant the reducer comes to rest at each crest, where friction is the unknown holding torque and
+    # stick-slip breaks the time symmetry the projection rests on (J_r was 0.6 % off with a +-0.2 % interval,
+    # the output gear 11 %). The truth trace says the reducer stopped; the estimator must say it cannot tell.
+    sc = load_scenario("paper_experiment", ["plant.friction.coulomb=7", "plant.friction.stiction=1.2",
+                                            "plant.friction.viscous=10", "plant.friction.stribeck=6",
+                                            "plant.backlash.half_width=0.015", "plant.backlash.stiffness=3e3",
+                                            "plant.load_inertia=14", "plant.reducer_inertia=0.012"],
+                       kinds=("identification",))
+    ident, res = identify(sc)
+    plan = experiment_plan(experiment_scenario(sc).controller)
+    a, b = plan.oscillation
+    m = (res.traces["time"] >= a) & (res.traces["time"] < b)
+    assert np.min(np.abs(res.traces["omega_reducer"][m])) < 0.01          # it did stop (truth)
+    assert not ident.reducer_side_inertia.determined and "of rest" in ident.reducer_side_inertia.reason
+    assert not ident.reducer_inertia.determined
+    for name, v in (("coulomb", 7.0), ("viscous", 10.0), ("half_width", 0.015), ("stiffness", 3e3),
+                    ("load_inertia", 14.0)):
+        e = getattr(ident, name)
+        assert e.determined and abs(e.value - v) < 0.1 * v and e.ci95[0] <= v <= e.ci95[1], (name, e, v)
