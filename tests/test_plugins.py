@@ -271,6 +271,25 @@ def test_sweep_mixes_batched_builtins_and_a_plugin_in_one_grid(plugin_file, tmp_
     assert set(summary) == {"pd", f"{plugin_file}:PD"}
 
 
+def test_cli_sweep_over_kinds_takes_the_plugins_params_as_compare_and_the_python_sweep_do(plugin_file, tmp_path, capsys):
+    # --set controller.params.* with --grid controller.kind=pd,file.py:PD: the plug-in variant reads them (the base
+    # scenario's own kind, pd, does not); the CLI validated --set against pd alone and refused it
+    out = tmp_path / "mixp"
+    assert main(["sweep", "paper_simulation", "--set", "sim.duration=2", "--set", "controller.params.kp=20",
+                 "--grid", f"controller.kind=pd,{plugin_file}:PD", "--out", str(out)]) == 0
+    with (out / "sweep.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    # the plug-in's PD at kp=20 against the built-in pd at kp=20 (an independent run of the same law), the
+    # sweep's pd row at the scenario's kp=10 (params are not pd's)
+    kp20 = run_scenario(load_scenario("paper_simulation", ["sim.duration=2", "controller.kp=20"])).metrics
+    kp10 = run_scenario(load_scenario("paper_simulation", ["sim.duration=2"])).metrics
+    assert float(rows[1]["rms_error"]) == kp20["rms_error"] != kp10["rms_error"] == float(rows[0]["rms_error"])
+    # a params key no variant reads is still refused
+    assert main(["sweep", "paper_simulation", "--set", "sim.duration=0.1", "--set", "controller.params.kp=20",
+                 "--grid", "controller.kp=5,10", "--out", str(tmp_path / "no")]) == 2
+    assert "controller.params" in capsys.readouterr().err
+
+
 def test_a_plugin_param_is_refused_for_a_builtin_and_a_builtin_key_for_a_plugin(plugin_file, capsys):
     assert main(["run", "paper_simulation", "--set", "controller.params.kp=3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
