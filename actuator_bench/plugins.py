@@ -134,6 +134,11 @@ def _import_file(kind: str, path: str) -> Any:
         raise PluginError(kind, f"cannot import the file {path!r} as a Python module")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module          # (dataclasses and pickling inside the module look it up)
+    # the modules beside the file are importable from it, as beside a script run with python (appended, not
+    # prepended: a file named like an installed module does not shadow it)
+    folder = os.path.dirname(path)
+    if folder not in sys.path:
+        sys.path.append(folder)
     try:
         spec.loader.exec_module(module)
     except Exception as exc:

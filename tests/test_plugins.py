@@ -227,6 +227,33 @@ def test_cli_run_of_a_plugin_in_a_subprocess_from_a_file_outside_the_package(plu
     assert m["acceptable"] == ref.metrics["acceptable"]
 
 
+def test_a_plugin_file_imports_the_modules_beside_it(tmp_path):
+    # a controller split over two files in a directory of its own (not the current one, not on PYTHONPATH):
+    # the plug-in imports its helper as a script run with python would; the command is the helper's PD law
+    # (numpy array of size 1), equal to the built-in pd with the same gains
+    d = tmp_path / "elsewhere"
+    d.mkdir()
+    (d / "audit_gains_helper.py").write_text("KP, KD = 20.0, 5.0\n")
+    (d / "two_files.py").write_text(textwrap.dedent('''
+        import numpy as np
+        import audit_gains_helper as g
+
+        class PD:
+            def __init__(self, ctx):
+                self.inertia = ctx.nominal.load_inertia
+            def update(self, m):
+                return np.array([-g.KP * (m.theta_load - m.theta_ref) - g.KD * (m.omega_load - m.omega_ref)
+                                 + self.inertia * m.alpha_ref])
+    '''))
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "actuator_bench", "run", "paper_simulation", "--set", "sim.duration=2",
+                        "--set", f"controller.kind={d / 'two_files.py'}:PD", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    ref = run_scenario(load_scenario("paper_simulation", ["sim.duration=2", "controller.kp=20"]))
+    assert json.loads((out / "metrics.json").read_text())["rms_error"] == ref.metrics["rms_error"]
+
+
 def test_cli_compare_with_a_plugin_variant_names_its_directory_safely(plugin_file, tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "paper_simulation", "--set", "sim.duration=0.6", "--variants", f"pd,{plugin_file}:PD",
