@@ -347,7 +347,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sinks.files import SWEEP_OUTPUTS, clear_outputs, output_dir, replaced_line
-    from .sweep import build_variants, parse_sweep, run_sweep, scenario_source, sweep_kinds, write_csv, write_plot, write_summary
+    from .sweep import build_variants, parse_sweep, run_sweep, spec_kinds, write_csv, write_plot, write_summary
 
     stop: StopRequest = args._stop
 
@@ -374,7 +374,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     spec = parse_sweep(args.grid, args.random, 0 if args.n is None else args.n, 0 if args.seed is None else args.seed)
     # validates the base scenario and --set: a controller key is accepted when a variant's kind reads it (as in
     # compare and in the Python sweep), e.g. controller.params with --grid controller.kind=pd,./file.py:Name
-    kinds = sweep_kinds(scenario_source(args.scenario), args.overrides, spec.variants)
+    kinds = spec_kinds(args.scenario, args.overrides, spec)
     base = _load(args, kinds)
     out = output_dir(args.out, "sweep_", base.name)
     build_variants(args.scenario, args.overrides, spec)   # every refusal before anything is removed

@@ -169,6 +169,12 @@ def _check_disjoint(base_overrides: Sequence[str], keys: Sequence[str]) -> None:
                 raise ScenarioError(k, a, "a swept key not also given with --set (drop one of them)")
 
 
+def spec_kinds(source: ScenarioSource, base_overrides: Sequence[str], spec: SweepSpec) -> tuple[str, ...]:
+    """The controller kinds ``spec``'s variants run (a swept key given with ``--set`` too is refused first)."""
+    _check_disjoint(base_overrides, spec.keys)
+    return sweep_kinds(scenario_source(source), base_overrides, spec.variants)
+
+
 def build_variants(source: ScenarioSource, base_overrides: Sequence[str], spec: SweepSpec) -> tuple[list[Any], list[str]]:
     """Validated scenarios of every variant, or ``None`` and a reason where a *random* draw is invalid.
 
