@@ -45,6 +45,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import math
 import time as _time
 from collections.abc import Generator, Sequence
 from pathlib import Path
@@ -150,6 +151,10 @@ class ActuatorEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.size != 1:
             raise ValueError(f"action: expected one output-shaft torque [N*m] (shape (1,)), got shape {np.shape(action)}")
+        if not math.isfinite(float(a[0])):
+            # refused before it reaches the plant (MuJoCo would flag the physics unstable and the judge call the
+            # run diverged, a claim about the plant that would be false); the episode goes on with the next step
+            raise ValueError(f"action: expected a finite output-shaft torque [N*m], got {float(a[0])}")
         end: LoopEnd | None = None
         try:
             # t_{k+1}; after the n-th period t_n, the sensors' final sample (never recorded)

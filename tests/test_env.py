@@ -152,6 +152,22 @@ def test_a_divergence_terminates_and_the_metrics_say_so():
         env.step([0.0])
 
 
+def test_a_non_finite_action_is_refused_before_the_plant_and_the_episode_goes_on():
+    # NaN used to reach MuJoCo ("Nan, Inf or huge value in CTRL"), end the episode as terminated and the run
+    # judged "diverged": a physics claim about an agent's bad number. Refused instead, nothing stepped: the
+    # episode continues exactly as one that never saw it
+    env = ActuatorEnv("paper_experiment", overrides=["sim.duration=0.05", "metrics.settle=0"])
+    ref = [env.reset(seed=2)[0]] + [env.step([3.0])[0] for _ in range(5)]
+    got = [env.reset(seed=2)[0]]
+    for k in range(5):
+        if k == 2:
+            for bad in (np.nan, np.inf, -np.inf):
+                with pytest.raises(ValueError, match="finite"):
+                    env.step([bad])
+        got.append(env.step([3.0])[0])
+    assert all(np.array_equal(x, y) for x, y in zip(ref, got))
+
+
 def test_the_env_hands_out_measurements_only():
     env = ActuatorEnv("paper_experiment", overrides=["sim.duration=0.02", "metrics.settle=0"])
     assert set(env.observation_names) == MEASUREMENT_FIELDS
