@@ -25,7 +25,14 @@ RANGES = (("friction.coulomb", 5.0, 11.0, False), ("friction.stiction", 0.8, 2.5
           ("friction.viscous", 8.0, 24.0, False), ("friction.stribeck", 5.0, 20.0, False),
           ("backlash.half_width", 0.005, 0.02, False), ("backlash.stiffness", 5e3, 5e4, True),
           ("load_inertia", 7.0, 16.0, False), ("reducer_inertia", 0.005, 0.02, False))
+#: ``--ranges wide``: beyond the README table's ranges, gear ratio too (the held-out check's plants; README "identify")
+WIDE = (("friction.coulomb", 2.0, 15.0, False), ("friction.stiction", 0.2, 4.0, False),
+        ("friction.viscous", 2.0, 40.0, True), ("friction.stribeck", 3.0, 40.0, True),
+        ("backlash.half_width", 0.003, 0.03, True), ("backlash.stiffness", 2e3, 1e5, True),
+        ("load_inertia", 3.0, 30.0, True), ("reducer_inertia", 0.003, 0.05, True), ("gear_ratio", 20.0, 120.0, True))
 SENSORS = {"ideal": "paper_simulation", "paper_experiment": "paper_experiment"}
+#: tolerance of the held-out check per sensor set
+TOLERANCE = {"ideal": 0.05, "paper_experiment": 0.10}
 #: identified attribute -> (plant value from the scenario)
 TRUTH = {
     "coulomb": lambda p: p.friction.coulomb, "stiction": lambda p: p.friction.stiction,
@@ -36,9 +43,9 @@ TRUTH = {
 }
 
 
-def draw(rng: np.random.Generator) -> list[str]:
+def draw(rng: np.random.Generator, ranges: tuple[tuple[str, float, float, bool], ...] = RANGES) -> list[str]:
     out = []
-    for key, lo, hi, log in RANGES:
+    for key, lo, hi, log in ranges:
         v = math.exp(rng.uniform(math.log(lo), math.log(hi))) if log else rng.uniform(lo, hi)
         out.append(f"plant.{key}={v:.6g}")
     return out
@@ -62,9 +69,10 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--ranges", choices=("table", "wide"), default="table")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
-    plants = [draw(rng) for _ in range(args.n)]
+    plants = [draw(rng, WIDE if args.ranges == "wide" else RANGES) for _ in range(args.n)]
     out: dict[str, list] = {}
     for label, base in SENSORS.items():
         out[label] = []
@@ -82,6 +90,16 @@ def main() -> None:
             hw = np.median([x["rel_half_width"] for x in rows]) * 100
             det = np.mean([x["determined"] for x in rows])
             print(f"  {name:22s} {err.max():8.3f} {np.median(err):8.3f} {cov:6.2f} {hw:8.3f} {det:5.2f}")
+        # the held-out check's verdicts, every estimate: determined within the tolerance and covered; said to be
+        # undetermined; determined but outside the tolerance; determined within it but not covered
+        allx = [x for d in out[label] for x in d["result"].values()]
+        tol = TOLERANCE[label]
+        good = sum(x["determined"] and abs(x["error"]) <= tol and x["covered"] for x in allx)
+        undet = sum(not x["determined"] for x in allx)
+        far = sum(x["determined"] and abs(x["error"]) > tol for x in allx)
+        miss = sum(x["determined"] and abs(x["error"]) <= tol and not x["covered"] for x in allx)
+        print(f"  {label}: {good} good, {undet} not determined, {far} determined outside {tol:.0%}, "
+              f"{miss} within it but not covered, of {len(allx)}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=1)
