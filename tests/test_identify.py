@@ -20,6 +20,7 @@ import yaml
 
 from actuator_bench.controllers import context_of, experiment_plan
 from actuator_bench.identify import MEASURED, estimate, experiment_scenario, identify
+from actuator_bench.laws import tustin_friction
 from actuator_bench.runner import run_scenario
 from actuator_bench.scenario import load_scenario, nominal_overrides
 
@@ -118,7 +119,9 @@ def test_identified_json_and_nominal_yaml_through_the_cli(tmp_path) -> None:
     doc = json.loads((out / "identified.json").read_text())
     assert set(doc["friction"]) == {"coulomb", "stiction", "viscous", "stribeck"}
     assert set(doc["backlash"]) == {"half_width", "stiffness"}
-    for e in [*doc["friction"].values(), *doc["backlash"].values(), doc["load_inertia"], doc["reducer_inertia"]]:
+    assert set(doc) >= {"friction", "backlash", "load_inertia", "reducer_inertia", "reducer_side_inertia"}
+    for e in [*doc["friction"].values(), *doc["backlash"].values(), doc["load_inertia"], doc["reducer_inertia"],
+              doc["reducer_side_inertia"]]:
         assert set(e) >= {"value", "ci95", "determined"} and len(e["ci95"]) == 2 and e["determined"] is True
         assert e["ci95"][0] <= e["value"] <= e["ci95"][1]
     assert abs(doc["friction"]["coulomb"]["value"] - 6.5) < 0.05 * 6.5
@@ -131,10 +134,13 @@ def test_identified_json_and_nominal_yaml_through_the_cli(tmp_path) -> None:
     default = load_scenario("paper_simulation").nominal.friction.coulomb
     assert nom.friction.coulomb == doc["friction"]["coulomb"]["value"] != default
     assert nom.load_inertia == doc["load_inertia"]["value"]
-    # reducer_inertia = reducer-side inertia - the nominal rotors reflected
+    # reducer_inertia means what plant./nominal.reducer_inertia mean, the output gear: the reducer-side inertia
+    # (what the data see) minus the nominal rotors reflected; nominal.yaml carries the same number
     reflected = 6 * 1.42e-5 * 50.0 ** 2
-    assert math.isclose(nom.reducer_inertia, doc["reducer_inertia"]["value"] - reflected, rel_tol=1e-12)
-    assert abs(nom.reducer_inertia - 0.01) < 0.2 * 0.01
+    assert nom.reducer_inertia == doc["reducer_inertia"]["value"]
+    assert math.isclose(nom.reducer_inertia, doc["reducer_side_inertia"]["value"] - reflected, rel_tol=1e-12)
+    assert abs(doc["reducer_inertia"]["value"] - 0.01) < 0.05 * 0.01      # the plant's output gear
+    assert abs(doc["reducer_side_inertia"]["value"] - (0.01 + reflected)) < 0.01 * (0.01 + reflected)
     # --nominal on run: the same beliefs
     r = subprocess.run([sys.executable, "-m", "actuator_bench", "run", "paper_simulation", "--nominal",
                         str(out / "nominal.yaml"), "--set", "sim.duration=0.2", "--set", "controller.kind=coulomb_ff",
@@ -180,3 +186,75 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], key: str) -> None:
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and key in r.stderr and "Traceback" not in r.stderr
     assert not Path("/tmp/never_written_identify").exists()
+
+
+def test_a_load_bouncing_in_the_play_is_balanced_by_its_momentum() -> None:
+    # alpha1*beta = 30 N*m*s/rad against alpha2 = 2: eq (2) falls steeply at low speed, the servo rings at each slow
+    # passage and the load, frictionless, bounces from flank to flank on most plateaus: the mean command is then
+    # F(v) + J_L*dv_L/window, not F(v) (without the load's momentum the estimates were off by 10-80 % with
+    # intervals of +-0.1 %). Checked against eq (2) with the plant's values: the plateaus the load bounced on
+    # agree with F(v) once J_L*x is taken off, and the estimates are within the sensors' 10 %.
+    sc = load_scenario("paper_experiment", ["plant.friction.coulomb=5", "plant.friction.stiction=2.5",
+                                            "plant.friction.viscous=2", "plant.friction.stribeck=12",
+                                            "plant.load_inertia=7.5", "plant.reducer_inertia=0.02"],
+                       kinds=("identification",))
+    ident, _ = identify(sc)
+    d = ident.diagnostics["plateaus"]
+    x = np.asarray(d["load_velocity_rate"])
+    assert d["load_inertia_fitted"] and np.count_nonzero(x) >= 6   # it bounced on most plateaus
+    f = sc.plant.friction
+    truth_f = tustin_friction(np.asarray(d["velocity"]), f.coulomb, f.stiction, f.viscous, f.stribeck)
+    raw = np.abs(np.asarray(d["mean_torque"]) - truth_f)
+    corrected = np.abs(np.asarray(d["mean_torque"]) - d["load_inertia"] * x - truth_f)
+    bounced = x != 0
+    assert np.median(raw[bounced]) > 0.2 and np.median(corrected[bounced]) < 0.1 * np.median(raw[bounced])
+    assert abs(d["load_inertia"] - 7.5) < 0.15 * 7.5   # the J_L the plateaus imply is the load's
+    for name, v in (("coulomb", 5.0), ("stiction", 2.5), ("viscous", 2.0), ("stribeck", 12.0)):
+        e = getattr(ident, name)
+        if name != "viscous" or e.determined:   # alpha2 = 2 is small beside the bounces: may be undetermined
+            assert e.determined and abs(e.value - v) < 0.1 * v and e.ci95[0] <= v <= e.ci95[1], (name, e, v)
+
+
+def test_an_oscillation_that_hits_the_flanks_leaves_the_reducer_inertia_undetermined() -> None:
+    # j0 = 3 mrad: the oscillation inside the play (half the measured half-width, centred on a tracker of the
+    # coasting load) reaches the flank, so u = J_r*theta_r'' + F(w_r) does not hold there (J_r was 5 % off with
+    # an interval of +-0.1 %); the truth trace says whether the flank was reached, the estimator must agree
+    sc = load_scenario("paper_simulation", ["plant.friction.coulomb=3", "plant.friction.stiction=0.5",
+                                            "plant.friction.viscous=5", "plant.friction.stribeck=25",
+                                            "plant.backlash.half_width=0.003", "plant.backlash.stiffness=2e4",
+                                            "plant.load_inertia=5", "plant.reducer_inertia=0.008"],
+                       kinds=("identification",))
+    ident, res = identify(sc)
+    plan = experiment_plan(experiment_scenario(sc).controller)
+    a, b = plan.oscillation
+    m = (res.traces["time"] >= a) & (res.traces["time"] < b)
+    assert np.max(np.abs(res.traces["delta_theta"][m])) >= 0.003       # it did reach a flank (truth)
+    assert not ident.reducer_side_inertia.determined and "oscillation reached" in ident.reducer_side_inertia.reason
+    assert not ident.reducer_inertia.determined
+    # what the oscillation does not feed stays determined and accurate (ideal encoders: 5 %)
+    for name, v in (("coulomb", 3.0), ("viscous", 5.0), ("half_width", 0.003), ("load_inertia", 5.0)):
+        e = getattr(ident, name)
+        assert e.determined and abs(e.value - v) < 0.05 * v, (name, e, v)
+
+
+def test_an_oscillation_in_which_the_reducer_stops_leaves_the_reducer_inertia_undetermined() -> None:
+    # the servo overshoots the planned amplitude (capped at 0.7*max_velocity) through the 50 Hz velocity filter:
+    # on this plant the reducer comes to rest at each crest, where friction is the unknown holding torque and
+    # stick-slip breaks the time symmetry the projection rests on (J_r was 0.6 % off with a +-0.2 % interval,
+    # the output gear 11 %). The truth trace says the reducer stopped; the estimator must say it cannot tell.
+    sc = load_scenario("paper_experiment", ["plant.friction.coulomb=7", "plant.friction.stiction=1.2",
+                                            "plant.friction.viscous=10", "plant.friction.stribeck=6",
+                                            "plant.backlash.half_width=0.015", "plant.backlash.stiffness=3e3",
+                                            "plant.load_inertia=14", "plant.reducer_inertia=0.012"],
+                       kinds=("identification",))
+    ident, res = identify(sc)
+    plan = experiment_plan(experiment_scenario(sc).controller)
+    a, b = plan.oscillation
+    m = (res.traces["time"] >= a) & (res.traces["time"] < b)
+    assert np.min(np.abs(res.traces["omega_reducer"][m])) < 0.01          # it did stop (truth)
+    assert not ident.reducer_side_inertia.determined and "of rest" in ident.reducer_side_inertia.reason
+    assert not ident.reducer_inertia.determined
+    for name, v in (("coulomb", 7.0), ("viscous", 10.0), ("half_width", 0.015), ("stiffness", 3e3),
+                    ("load_inertia", 14.0)):
+        e = getattr(ident, name)
+        assert e.determined and abs(e.value - v) < 0.1 * v and e.ci95[0] <= v <= e.ci95[1], (name, e, v)

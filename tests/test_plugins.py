@@ -227,6 +227,33 @@ def test_cli_run_of_a_plugin_in_a_subprocess_from_a_file_outside_the_package(plu
     assert m["acceptable"] == ref.metrics["acceptable"]
 
 
+def test_a_plugin_file_imports_the_modules_beside_it(tmp_path):
+    # a controller split over two files in a directory of its own (not the current one, not on PYTHONPATH):
+    # the plug-in imports its helper as a script run with python would; the command is the helper's PD law
+    # (numpy array of size 1), equal to the built-in pd with the same gains
+    d = tmp_path / "elsewhere"
+    d.mkdir()
+    (d / "audit_gains_helper.py").write_text("KP, KD = 20.0, 5.0\n")
+    (d / "two_files.py").write_text(textwrap.dedent('''
+        import numpy as np
+        import audit_gains_helper as g
+
+        class PD:
+            def __init__(self, ctx):
+                self.inertia = ctx.nominal.load_inertia
+            def update(self, m):
+                return np.array([-g.KP * (m.theta_load - m.theta_ref) - g.KD * (m.omega_load - m.omega_ref)
+                                 + self.inertia * m.alpha_ref])
+    '''))
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "actuator_bench", "run", "paper_simulation", "--set", "sim.duration=2",
+                        "--set", f"controller.kind={d / 'two_files.py'}:PD", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    ref = run_scenario(load_scenario("paper_simulation", ["sim.duration=2", "controller.kp=20"]))
+    assert json.loads((out / "metrics.json").read_text())["rms_error"] == ref.metrics["rms_error"]
+
+
 def test_cli_compare_with_a_plugin_variant_names_its_directory_safely(plugin_file, tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "paper_simulation", "--set", "sim.duration=0.6", "--variants", f"pd,{plugin_file}:PD",
@@ -269,6 +296,25 @@ def test_sweep_mixes_batched_builtins_and_a_plugin_in_one_grid(plugin_file, tmp_
     assert rows[0]["rms_error"] == rows[1]["rms_error"] and rows[0]["status"] == rows[1]["status"] == "ok"
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) == {"pd", f"{plugin_file}:PD"}
+
+
+def test_cli_sweep_over_kinds_takes_the_plugins_params_as_compare_and_the_python_sweep_do(plugin_file, tmp_path, capsys):
+    # --set controller.params.* with --grid controller.kind=pd,file.py:PD: the plug-in variant reads them (the base
+    # scenario's own kind, pd, does not); the CLI validated --set against pd alone and refused it
+    out = tmp_path / "mixp"
+    assert main(["sweep", "paper_simulation", "--set", "sim.duration=2", "--set", "controller.params.kp=20",
+                 "--grid", f"controller.kind=pd,{plugin_file}:PD", "--out", str(out)]) == 0
+    with (out / "sweep.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    # the plug-in's PD at kp=20 against the built-in pd at kp=20 (an independent run of the same law), the
+    # sweep's pd row at the scenario's kp=10 (params are not pd's)
+    kp20 = run_scenario(load_scenario("paper_simulation", ["sim.duration=2", "controller.kp=20"])).metrics
+    kp10 = run_scenario(load_scenario("paper_simulation", ["sim.duration=2"])).metrics
+    assert float(rows[1]["rms_error"]) == kp20["rms_error"] != kp10["rms_error"] == float(rows[0]["rms_error"])
+    # a params key no variant reads is still refused
+    assert main(["sweep", "paper_simulation", "--set", "sim.duration=0.1", "--set", "controller.params.kp=20",
+                 "--grid", "controller.kp=5,10", "--out", str(tmp_path / "no")]) == 2
+    assert "controller.params" in capsys.readouterr().err
 
 
 def test_a_plugin_param_is_refused_for_a_builtin_and_a_builtin_key_for_a_plugin(plugin_file, capsys):
