@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -32,10 +33,9 @@ from pathlib import Path
 from typing import Any
 
 from .argparsing import EXIT_BAD_INPUT, ArgumentParser
-from .errors import ScenarioError, SimulationDiverged
-from .passive import NativeBuildError
+from .errors import NativeBuildError, ScenarioError, SimulationDiverged
 from .scenario import Scenario, builtin_names, load_scenario
-from .stop import StopRequest, stop_on_signals
+from .stop import StopRequest, import_ahead, raise_on_signals, stop_on_signals
 
 EXIT_OK, EXIT_DIVERGED = 0, 3
 #: the commands that stop at the next control step on SIGINT/SIGTERM and keep what they have
@@ -236,6 +236,14 @@ def _stop_line(stop: StopRequest, what: str) -> None:
     sys.stderr.write(f"actuator-bench: stopped by {stop.signal_name}: {what}\n")
 
 
+def _not_started(stop: StopRequest, what: str) -> bool:
+    """True (and the one line said) when a stop came before ``what`` started: nothing was simulated,
+    nothing of an earlier run removed."""
+    if stop.requested:
+        _stop_line(stop, f"before {what} started; nothing simulated, nothing written")
+    return stop.requested
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .metrics import verdict_line
     from .runner import plan_run, run_plan
@@ -248,6 +256,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     plan = plan_run(sc)                 # builds the controller; refuses an absurd duration
     files = RunFiles(out)
     files.check_space(plan)             # before anything of an earlier run is removed
+    if _not_started(stop, "the run"):
+        return stop.exit_status
     _note(replaced_line(out, files.clear()))
     store, metric_store = files.stores(plan)
     bar = Progress(f"run {sc.name}")
@@ -303,6 +313,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     # every controller built (a plug-in imported and built) before anything runs
     plans: dict[str, RunPlan] = {label: plan_run(with_kind(sc, v)) for label, v in zip(labels, variants)}
     check_disk(out, list(plans.values()))   # before anything of an earlier compare is removed
+    if _not_started(stop, "the first variant"):
+        return stop.exit_status
     _note(replaced_line(out, clear_compare(out, dict.fromkeys([*REGISTRY, *labels]))))
     compare_id = f"compare-{sc.name}-{int(time.time())}"
 
@@ -347,9 +359,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sinks.files import SWEEP_OUTPUTS, clear_outputs, output_dir, replaced_line
-    from .sweep import build_variants, parse_sweep, run_sweep, spec_kinds, write_csv, write_plot, write_summary
+    from .sweep import PLOT_IMPORTS, build_variants, parse_sweep, run_sweep, spec_kinds, write_csv, write_plot, write_summary
 
     stop: StopRequest = args._stop
+    import_ahead(*PLOT_IMPORTS)   # ready when the sweep ends: sweep.png is written also after a stop
 
     # flags that would have no effect are refused, not ignored
     if not args.random:
@@ -378,6 +391,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     base = _load(args, kinds)
     out = output_dir(args.out, "sweep_", base.name)
     build_variants(args.scenario, args.overrides, spec)   # every refusal before anything is removed
+    if _not_started(stop, "the sweep"):
+        return stop.exit_status
     _note(replaced_line(out, clear_outputs(out, SWEEP_OUTPUTS)))
     bar = Progress(f"sweep {base.name} ({len(spec.variants)} variants)", delay=0.5)
     try:
@@ -527,14 +542,29 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+def main(argv: Sequence[str] | None = None, *, exiting: bool = False) -> int:
+    """Entry point; returns the exit status. ``exiting``: the process exits right after (the
+    console script), so SIGINT/SIGTERM stay ignored once the command is done."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["bench"]:   # its own options (actuator_bench/bench.py), passed through whole
-        from .bench import main as bench_main
+    # from the start, SIGINT/SIGTERM only set a flag: one received while the command starts up is
+    # seen by it, never a traceback
+    with stop_on_signals(after=signal.SIG_IGN if exiting else None) as stop:
+        return _main(argv, stop)
 
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    signum = getattr(exc, "signum", signal.SIGINT)
+    sys.stderr.write(f"actuator-bench: stopped by {signal.Signals(signum).name}\n")
+    return 128 + signum
+
+
+def _main(argv: list[str], stop: StopRequest) -> int:
+    if argv[:1] == ["bench"]:   # its own options (actuator_bench/bench.py), passed through whole
         try:
-            return bench_main(argv[1:])
+            with raise_on_signals(stop):
+                from .bench import main as bench_main
+
+                return bench_main(argv[1:])
         except SystemExit as exc:
             return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
         except NativeBuildError as exc:
@@ -543,9 +573,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ScenarioError as exc:
             sys.stderr.write(f"actuator-bench: error: {exc}\n")
             return EXIT_BAD_INPUT
-        except KeyboardInterrupt:
-            sys.stderr.write("actuator-bench: stopped by SIGINT\n")
-            return 130
+        except KeyboardInterrupt as exc:
+            return _interrupted(exc)
     try:
         args = _parser().parse_args(argv)
     except SystemExit as exc:   # argparse: --help (0) or one line of bad usage (2); returned, not raised
@@ -553,14 +582,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command in _STOPPABLE:
         # SIGINT/SIGTERM only set a flag: the loops stop at the next control step and the command
         # writes what it has (no KeyboardInterrupt inside MuJoCo or mujoco.batch's threads)
-        with stop_on_signals() as stop:
-            args._stop = stop
-            return _dispatch(args)
-    try:
+        args._stop = stop
         return _dispatch(args)
-    except KeyboardInterrupt:
-        sys.stderr.write("actuator-bench: stopped by SIGINT\n")
-        return 130
+    try:   # the other commands stop at once: one line, 128 + the signal
+        with raise_on_signals(stop):
+            return _dispatch(args)
+    except KeyboardInterrupt as exc:
+        return _interrupted(exc)
 
 
 def _dispatch(args: argparse.Namespace) -> int:
@@ -613,4 +641,4 @@ def entry() -> None:
 
     if "" not in sys.path and os.getcwd() not in sys.path:
         sys.path.append(os.getcwd())
-    raise SystemExit(main())
+    raise SystemExit(main(exiting=True))

@@ -71,3 +71,8 @@ class SimulationDiverged(RuntimeError):
         self.step = step
         self.reason = reason
         super().__init__(f"simulation diverged at t={time:.6f} s (control step {step}): {reason}")
+
+
+class NativeBuildError(RuntimeError):
+    """The native callbacks (:mod:`actuator_bench.passive`) could not be compiled or loaded; the
+    message is one line and says why."""

@@ -66,6 +66,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from .errors import NativeBuildError
+
 __all__ = ["install", "verify", "CallbackConflict", "configure", "library_path", "NativeBuildError", "USERDATA", "NUSERDATA",
            "NUMERIC_STRIBECK", "NUMERIC_RECORD", "NUMERIC_LUGRE", "NUMERIC_WEAR", "SENSOR_NAME",
            "LUGRE_ACTUATOR", "LugreParams", "add_lugre_state", "wear_completed"]
@@ -103,9 +105,6 @@ _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
 _INSTALLED: dict[str, Any] = {}
 _LOCK = threading.Lock()   # sweeps build models on several threads at once
 
-
-class NativeBuildError(RuntimeError):
-    """The native callbacks could not be compiled or loaded; the message is one line and says why."""
 
 
 def _compiler() -> str:

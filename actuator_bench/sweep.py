@@ -40,7 +40,7 @@ from .errors import ScenarioError
 from .metrics import DETERMINISTIC_METRICS
 from .scenario import apply_overrides, key_types, read_scenario_source, scenario_from_dict, yaml_load
 from .sinks.files import atomic_path, atomic_write_text
-from .stop import StopRequest
+from .stop import StopRequest, imported_ahead
 
 #: columns of sweep.csv after the swept keys
 CSV_METRICS = DETERMINISTIC_METRICS
@@ -344,6 +344,11 @@ def write_summary(path: Path, spec: SweepSpec, results: list[dict[str, Any]]) ->
     atomic_write_text(path, json.dumps(clean(summarize(spec, results)), indent=2) + "\n")
 
 
+#: what :func:`write_plot` imports (about a second; it selects the Agg backend when it draws):
+#: imported ahead by ``sweep`` (:func:`actuator_bench.stop.import_ahead`)
+PLOT_IMPORTS = ("matplotlib", "matplotlib.pyplot")
+
+
 def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
                metrics: Sequence[str] = ("rms_error", "u_rms")) -> None:
     """``sweep.png``: a ``--random`` sweep's distribution of rms_error per kind (:func:`write_ecdf`);
@@ -351,6 +356,7 @@ def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
     if spec.random_keys:
         write_ecdf(path, results)
         return
+    imported_ahead()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -394,6 +400,7 @@ def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
 def write_ecdf(path: Path, results: list[dict[str, Any]], metric: str = "rms_error") -> None:
     """The empirical distribution (ECDF) of ``metric`` per controller kind, log scale; unacceptable
     rows are marked with a cross, and the legend gives each kind's acceptable fraction."""
+    imported_ahead()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -403,6 +410,7 @@ def write_ecdf(path: Path, results: list[dict[str, Any]], metric: str = "rms_err
     for r in results:
         kinds.setdefault(str(r.get("kind", "")), []).append(r)
     fig, ax = plt.subplots(figsize=(9.5, 4.2))
+    drawn = 0
     for kind, rows in kinds.items():
         vals = sorted((float(r.get(metric, math.nan)), bool(r.get("acceptable"))) for r in rows
                       if math.isfinite(float(r.get(metric, math.nan))))
@@ -412,15 +420,19 @@ def write_ecdf(path: Path, results: list[dict[str, Any]], metric: str = "rms_err
         y = np.arange(1, x.size + 1) / len(rows)      # rows without a value never reach 1
         ok = sum(1 for r in rows if r.get("acceptable") is True) / len(rows)
         line, = ax.step(x, y, where="post", label=f"{kind} ({100 * ok:.0f} % acceptable, n={len(rows)})")
+        drawn += 1
         bad = np.array([not a for _, a in vals])
         if bad.any():
             ax.plot(x[bad], y[bad], "x", color=line.get_color(), ms=6)
-    ax.set_xscale("log")
     ax.set_xlabel(f"{metric} [rad]" if "error" in metric else metric)
     ax.set_ylabel("fraction of draws <= x")
     ax.set_title("Monte Carlo: distribution per controller (x = physically unacceptable)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)   # beside, never on the data
+    if drawn:
+        ax.set_xscale("log")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)   # beside, never on the data
+    else:   # e.g. a sweep stopped before any draw finished
+        ax.text(0.5, 0.5, f"no draw has a finite {metric}", ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

@@ -148,6 +148,102 @@ def test_sweep_on_dask_stops_and_marks_the_chunks_not_finished(tmp_path):
     assert len(rows) == 2 and {r["status"] for r in rows} == {"interrupted"}
 
 
+def test_a_signal_while_the_command_starts_stops_it_before_anything_runs_or_is_removed(tmp_path):
+    # a plug-in whose import takes a while: the signal arrives while `run` builds its controller
+    (tmp_path / "slow_ctrl.py").write_text(textwrap.dedent("""
+        import pathlib, time
+        pathlib.Path("importing").write_text("")
+        time.sleep(3.0)
+
+        class Ctrl:
+            def __init__(self, ctx):
+                pass
+
+            def update(self, m):
+                return 0.0
+    """))
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "metrics.json").write_text("{}")      # an earlier run's: kept, nothing was simulated
+    p = start("run", "paper_simulation", "--set", "controller.kind=slow_ctrl.py:Ctrl", "--set", "sim.duration=50",
+              "--out", str(out), cwd=tmp_path)
+    wait_for(lambda: (tmp_path / "importing").exists(), p)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 143
+    assert "before the run started" in one_line(err)
+    assert sorted(x.name for x in out.iterdir()) == ["metrics.json"] and (out / "metrics.json").read_text() == "{}"
+
+
+def test_a_signal_after_the_stop_line_never_changes_the_exit_status(tmp_path):
+    # the second Ctrl-C of an impatient user arrives while the process exits: still 130, one line
+    out = tmp_path / "run"
+    p = start("run", "paper_simulation", "--set", "sim.duration=500", "--out", str(out))
+    wait_for(stepping(out), p)
+    p.send_signal(signal.SIGINT)
+    assert p.stderr is not None
+    line = p.stderr.readline()           # the command wrote its outputs and is now exiting
+    try:
+        p.send_signal(signal.SIGINT)
+    except ProcessLookupError:   # pragma: no cover - already gone
+        pass
+    rest = p.communicate(timeout=60)[1]
+    assert p.returncode == 130, (line, rest)
+    assert "stopped by SIGINT" in one_line(line + rest)
+
+
+def test_a_command_that_stops_at_once_says_so_in_one_line_on_sigterm(tmp_path):
+    p = start("check", "paper_simulation", "--set", "sim.duration=300")
+    time.sleep(2.0)              # 7 runs of 300 s: seconds each
+    assert p.poll() is None
+    p.send_signal(signal.SIGTERM)
+    p.send_signal(signal.SIGTERM)        # the second is ignored: no traceback
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 143
+    assert one_line(err) == "actuator-bench: stopped by SIGTERM"
+
+
+def test_stop_requests_before_the_handlers_and_while_raising():
+    import os
+
+    from actuator_bench import stop as st
+
+    prev = {s: signal.getsignal(s) for s in st.SIGNALS}
+    try:
+        early = st.catch_early()
+        os.kill(os.getpid(), signal.SIGTERM)          # while "importing": only recorded
+        with st.stop_on_signals() as stop:
+            assert stop is early and stop.requested and stop.exit_status == 143
+            with pytest.raises(st.Interrupted) as exc:   # a command that stops at once: at entry
+                with st.raise_on_signals(stop):
+                    pass
+            assert exc.value.signum == signal.SIGTERM
+            os.kill(os.getpid(), signal.SIGINT)          # ignored from then on
+        with st.stop_on_signals() as fresh:              # the early request was adopted once
+            assert not fresh.requested
+            with pytest.raises(st.Interrupted):
+                with st.raise_on_signals(fresh):
+                    os.kill(os.getpid(), signal.SIGINT)
+                    time.sleep(1.0)                      # pragma: no cover - interrupted at once
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        for s, h in prev.items():
+            signal.signal(s, h)
+
+
+def test_the_distribution_plot_of_a_sweep_with_no_finished_draw_warns_nothing(tmp_path):
+    import warnings
+
+    from actuator_bench.sweep import parse_sweep, write_plot
+
+    spec = parse_sweep([], ["controller.kp=uniform(5,20)"], 3, 0)
+    rows = [{"status": "interrupted", "kind": "pd", "control_steps": 10} for _ in range(3)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")     # a matplotlib warning would be a second line on stderr
+        write_plot(tmp_path / "sweep.png", spec, rows)
+    assert (tmp_path / "sweep.png").stat().st_size > 0
+
+
 # ------------------------------------------------------------------------------------------ --out
 
 @pytest.mark.parametrize("cmd", [["run", "paper_simulation"], ["compare", "paper_simulation", "--variants", "pd"],
