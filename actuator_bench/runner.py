@@ -58,7 +58,7 @@ from .plant import Physics, Plant
 from .plugins import PluginError
 from .recorder import MEASURED, TRACE_COLUMNS, Block, MemoryStore, Recorder, TraceStore, derive_traces, human_bytes, trace_names
 from .reference import reference_arrays
-from .scenario import Reference, Scenario
+from .scenario import MAX_CONTROL_STEPS, Reference, Scenario
 from .sensors import Measurement, SensorBank
 from .stop import StopRequest
 
@@ -66,9 +66,6 @@ __all__ = ["TRACE_COLUMNS", "RunResult", "RunObserver", "RunPlan", "plan_run", "
            "control_steps", "step_loop", "LoopEnd", "PreparedRun", "Timeline", "make_controllers",
            "check_signal_names", "RESERVED_TRACES", "MAX_CONTROL_STEPS"]
 
-#: the most control steps a run may have (about two days of wall time at the measured speed,
-#: README "Speed"); a longer one is refused before anything is built
-MAX_CONTROL_STEPS = 10 ** 10
 
 ProgressFn = Callable[[int, int], None]
 #: a controller handed over in Python: called with the scenario's controller context (a plug-in)

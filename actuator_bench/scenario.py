@@ -1080,6 +1080,9 @@ def _type_hints(cls: type) -> dict[str, Any]:
 BACKLASH_OMEGA_DT_MAX = 1.5
 #: most physics steps per control period (a control period of more is seconds of wall time per sample)
 MAX_SUBSTEPS = 1_000_000
+#: the most control steps a run may have (about two days of wall time at the measured speed,
+#: README "Speed"); a longer one is refused by the validation, before anything is built
+MAX_CONTROL_STEPS = 10 ** 10
 
 
 #: stability of the LuGre presliding mode J x'' + sigma1 x' + sigma0 x = 0 as the plant integrates
@@ -1130,6 +1133,10 @@ def _validate_cross(sc: Scenario) -> Scenario:
                             f"a whole multiple (>= 1) of sim.timestep = {sim.timestep:g} s")
     if sim.duration < sim.control_period:
         raise ScenarioError("sim.duration", sim.duration, f"at least one control period ({sim.control_period:g} s)")
+    if not sim.duration / sim.control_period <= MAX_CONTROL_STEPS:   # also inf (1e308 s, a denormal period)
+        raise ScenarioError("sim.duration", sim.duration,
+                            f"at most {MAX_CONTROL_STEPS * sim.control_period:g} s ({MAX_CONTROL_STEPS:.0e} control steps "
+                            f"of sim.control_period = {sim.control_period:g} s)")
     p = sc.plant
     i_red = p.reducer_inertia + p.motors.count * p.motors.rotor_inertia * p.gear_ratio ** 2
     i_eff = i_red * p.load_inertia / (i_red + p.load_inertia)   # the two inertias against each other
@@ -1144,6 +1151,11 @@ def _validate_cross(sc: Scenario) -> Scenario:
     _validate_friction_and_wear(sim, p, i_red)
     if sc.metrics.settle >= sim.duration:
         raise ScenarioError("metrics.settle", sc.metrics.settle, f"less than sim.duration = {sim.duration:g} s")
+    nyquist = 0.5 / sim.control_period
+    if not sc.metrics.chatter_cutoff_hz < nyquist:
+        raise ScenarioError("metrics.chatter_cutoff_hz", sc.metrics.chatter_cutoff_hz,
+                            f"below the Nyquist frequency 0.5/sim.control_period = {nyquist:g} Hz (above it no chatter "
+                            "can be measured, and it would never be judged)")
     return _check_kind(sc)
 
 

@@ -72,6 +72,10 @@ def _fmt(v: Any) -> str:
     return repr(v) if isinstance(v, float) else str(v)
 
 
+#: the most variants one sweep may have (a million 20 s runs are days on a cluster): more is refused
+MAX_VARIANTS = 10 ** 6
+
+
 def parse_sweep(grid: Sequence[str], random: Sequence[str], n: int, seed: int) -> SweepSpec:
     """Build the variants of ``--grid`` and ``--random`` (``n`` draws, generator seeded with ``seed``)."""
     axes: list[tuple[str, list[Any]]] = []
@@ -110,6 +114,11 @@ def parse_sweep(grid: Sequence[str], random: Sequence[str], n: int, seed: int) -
         raise ScenarioError("sweep", "", "at least one --grid or --random")
     if rnd and n < 1:
         raise ScenarioError("--n", n, "an integer >= 1 with --random")
+    count = math.prod(len(vals) for _, vals in axes) * (n if rnd else 1)
+    if count > MAX_VARIANTS:   # before anything is drawn or built (1e10 draws would not finish)
+        flag, value = ("--n", n) if rnd and n > MAX_VARIANTS // max(1, count // n) else ("--grid", " ".join(grid))
+        raise ScenarioError(flag, value if len(str(value)) <= 80 else f"{str(value)[:60]}... ({count} variants)",
+                            f"at most {MAX_VARIANTS} variants in one sweep (this one has {count}); split it")
     rng = np.random.default_rng(seed)
     draws: list[list[float]] = []
     for _ in range(n if rnd else 0):

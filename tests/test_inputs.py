@@ -158,6 +158,11 @@ def test_a_key_set_twice_or_with_its_section_is_refused(capsys, sets, key):
     ("controller.kp=[1", ("controller.kp", "valid YAML")), ("sim={seed: 1, seed: 2}", ("sim.seed", "each key once")),
     ("name=!!python/name:os.system", ("without tags",)), ("sim.duration.x=1", ("sim.duration", "sub-key")),
     ("controller.kp=" + "9" * 5000, ("4300 digits",)), ("sim.seed=-1", ("sim.seed",)),
+    # a step count that overflows (inf control steps): refused by the validation, no OverflowError
+    ("sim.duration=1e308", ("sim.duration", "at most 1e+07 s", "1e+10 control steps")),
+    ("sim={timestep: 5.0e-324, control_period: 5.0e-324}", ("sim.duration", "control steps")),
+    # above the Nyquist frequency of the control period no chatter can be measured: never judged
+    ("metrics.chatter_cutoff_hz=500", ("metrics.chatter_cutoff_hz", "Nyquist", "500 Hz")),
 ])
 def test_bad_set_values(capsys, assignment, words):
     refused(capsys, ["run", "paper_simulation", "--set", assignment], *words)
@@ -180,6 +185,10 @@ def test_bad_set_values(capsys, assignment, words):
     (["--grid", "controller.kp=5,10", "--executor", "dask", "--scheduler", "tcp://x:1", "--threads", "2"], ("--threads",)),
     (["--grid", "controller.kp=5,10", "--set", "controller.kp=3"], ("controller.kp", "--set")),
     (["--grid", "controller.kp=5,[1"], ("controller.kp", "valid YAML")),
+    # refused before anything is drawn (10^10 draws would not finish)
+    (["--random", "controller.kp=uniform(5,20)", "--n", "10000000000"], ("--n", "at most 1000000 variants")),
+    (["--grid", "controller.kp=" + ",".join(map(str, range(1, 1001))), "--grid",
+      "controller.kd=" + ",".join(map(str, range(1, 1002)))], ("--grid", "1001000 variants")),
 ])
 def test_sweep_flags_without_effect_and_bad_random_keys(tmp_path, capsys, extra, words):
     out = tmp_path / "sw"
@@ -242,3 +251,22 @@ def test_discrete_integrator_through_the_cli(tmp_path):
     p = subprocess.run([sys.executable, "-m", "actuator_bench", "run", "paper_simulation", "--set", "sim.integrator=discrete",
                         "--set", "sim.duration=0.2", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0 and p.stderr == "", p.stderr
+
+
+def test_a_name_too_long_for_a_directory_is_refused_before_anything_runs(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = write(tmp_path, "s.yaml", "name: " + "a" * 300 + "\nsim: {duration: 0.01}\n")
+    refused(capsys, ["run", path], "name", "at most 255 characters", "or give --out")
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+def test_figures_refuses_a_time_trace_that_is_not_increasing(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert cli.main(["run", "paper_simulation", "--set", "sim.duration=0.05", "--out", str(run)]) == 0
+    with np.load(run / "traces.npz") as z:
+        traces = {k: z[k] for k in z.files}
+    capsys.readouterr()
+    for bad in (np.full_like(traces["time"], np.nan), traces["time"][::-1].copy()):
+        np.savez(run / "traces.npz", **{**traces, "time": bad})
+        refused(capsys, ["figures", str(run)], "traces.npz", "time is not finite and increasing")
+    assert not (run / "figures").exists()

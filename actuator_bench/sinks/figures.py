@@ -194,6 +194,9 @@ def _read_traces(path: Path) -> dict[str, np.ndarray]:
                                  "1-D numeric traces, all as long as time" + (f" ({n} samples)" if n >= 0 else ""))
     if n == 0:
         raise InputFileError(path, "holds no samples", "at least one recorded control period")
+    if not (np.isfinite(t).all() and (np.diff(t) > 0).all()):
+        raise InputFileError(path, "column time is not finite and increasing (corrupt)",
+                             "the sample times [s] of `actuator-bench run`, one per recorded control period")
     return {c: v.astype(float, copy=False) for c, v in traces.items() if c in REQUIRED_COLUMNS + OPTIONAL_COLUMNS}
 
 

@@ -56,6 +56,7 @@ COMPARE_OUTPUTS = ("compare.json", "figures")
 SWEEP_OUTPUTS = ("sweep.csv", "sweep.png", "summary.json")
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
+_NAME_MAX = 255   # bytes of one path component on the usual file systems (the safe names are ASCII)
 _COPY = 1 << 20
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)   # fixed member timestamps: the same run gives the same bytes
 
@@ -84,6 +85,10 @@ def output_dir(out: str | None, default_prefix: str, name: str, root: str = "run
         if not _SAFE_NAME.match(name) or name in (".", ".."):
             raise ScenarioError("name", name, f"a plain file name (letters, digits, _ . + -, not starting with '.') "
                                 f"to name the default output directory {root}/{default_prefix}<name>; or give --out")
+        if len(default_prefix) + len(name) > _NAME_MAX:
+            raise ScenarioError("name", name if len(name) <= 60 else f"{name[:40]}... ({len(name)} characters)",
+                                f"at most {_NAME_MAX - len(default_prefix)} characters to name the default output "
+                                f"directory {root}/{default_prefix}<name>; or give --out")
         path = Path(root) / f"{default_prefix}{name}"
     ensure_writable_dir(path, "--out" if out is not None else "name")
     return path
