@@ -257,6 +257,32 @@ def run_sweep(source: ScenarioSource, base_overrides: Sequence[str], spec: Sweep
     return results
 
 
+def _connect(client_cls: Any, scheduler: str, stop: StopRequest | None, timeout: float = 10.0) -> Any:
+    """A Dask client of ``scheduler``, connected in a daemon thread while this one polls ``stop``
+    (a connection can take the whole ``timeout`` [s]); None once a stop is requested."""
+    import threading
+
+    got: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            got["client"] = client_cls(scheduler, timeout=timeout)
+        except Exception as exc:  # noqa: BLE001 - reported below as the scheduler's problem
+            got["error"] = exc
+
+    t = threading.Thread(target=connect, name="actuator-bench-dask-connect", daemon=True)
+    t.start()
+    while t.is_alive():
+        if stop is not None and stop.requested:
+            return None
+        t.join(0.1)
+    if "error" in got:   # unreachable, or something else answers there (its bytes are not Dask's)
+        exc = got["error"]
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ScenarioError("--scheduler", scheduler, f"a reachable Dask scheduler ({type(exc).__name__}: {why[:200]})")
+    return got["client"]
+
+
 def _run_dask(source: ScenarioSource, base: list[str], variants: list[list[str]], scheduler: str, chunk: int,
               progress: Callable[[int, int], None] | None, stop: StopRequest | None = None) -> list[dict[str, Any]]:
     try:
@@ -266,11 +292,10 @@ def _run_dask(source: ScenarioSource, base: list[str], variants: list[list[str]]
     src: ScenarioSource = source
     if not isinstance(source, Mapping) and Path(source).exists():
         src = str(Path(source).resolve())
-    try:
-        client = Client(scheduler, timeout=10)
-    except OSError as exc:
-        raise ScenarioError("--scheduler", scheduler, f"a reachable Dask scheduler ({exc})") from None
     chunks = [variants[i:i + chunk] for i in range(0, len(variants), chunk)]
+    client = _connect(Client, scheduler, stop)
+    if client is None:   # stopped while connecting: nothing ran
+        return [_interrupted() for c in chunks for _ in c]
     parts: list[list[dict[str, Any]] | None] = [None] * len(chunks)
     try:
         futures = [client.submit(run_chunk, src, base, c, pure=False) for c in chunks]

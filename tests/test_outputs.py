@@ -244,6 +244,49 @@ def test_the_distribution_plot_of_a_sweep_with_no_finished_draw_warns_nothing(tm
     assert (tmp_path / "sweep.png").stat().st_size > 0
 
 
+def test_a_sweep_stops_while_it_connects_to_a_dask_scheduler(tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "sw"
+    # nothing listens on port 1: the client retries until its 10 s timeout (then exit 2)
+    p = start("sweep", "paper_simulation", "--grid", "controller.kp=5,10", "--executor", "dask",
+              "--scheduler", "tcp://127.0.0.1:1", "--out", str(out))
+    time.sleep(2.0)
+    assert p.poll() is None
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "0 of 2 variants finished" in one_line(err)
+    assert {r["status"] for r in _sweep_rows(out / "sweep.csv")} == {"interrupted"}
+
+
+def test_a_server_that_is_not_a_dask_scheduler_is_one_line(tmp_path):
+    pytest.importorskip("distributed")
+    import socket
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)
+
+    def garbage() -> None:   # answers every connection with bytes that are not Dask's protocol
+        while True:
+            try:
+                conn, _ = srv.accept()
+            except OSError:
+                return
+            conn.sendall(b"SSH-2.0-OpenSSH_9.6\r\n" + b"\xff" * 64)
+            conn.close()
+
+    threading.Thread(target=garbage, daemon=True).start()
+    try:
+        r = cli("sweep", "paper_simulation", "--grid", "controller.kp=5,10", "--executor", "dask", "--scheduler",
+                f"tcp://127.0.0.1:{srv.getsockname()[1]}", "--out", str(tmp_path / "sw"), timeout=120)
+    finally:
+        srv.close()
+    assert r.returncode == 2, r.stderr
+    assert "--scheduler" in one_line(r.stderr) and "reachable Dask scheduler" in r.stderr
+
+
 # ------------------------------------------------------------------------------------------ --out
 
 @pytest.mark.parametrize("cmd", [["run", "paper_simulation"], ["compare", "paper_simulation", "--variants", "pd"],
