@@ -40,7 +40,7 @@ from .errors import ScenarioError
 from .metrics import DETERMINISTIC_METRICS
 from .scenario import apply_overrides, key_types, read_scenario_source, scenario_from_dict, yaml_load
 from .sinks.files import atomic_path, atomic_write_text
-from .stop import StopRequest
+from .stop import StopRequest, imported_ahead
 
 #: columns of sweep.csv after the swept keys
 CSV_METRICS = DETERMINISTIC_METRICS
@@ -70,6 +70,10 @@ def _split_key(text: str, flag: str) -> tuple[str, str]:
 
 def _fmt(v: Any) -> str:
     return repr(v) if isinstance(v, float) else str(v)
+
+
+#: the most variants one sweep may have (a million 20 s runs are days on a cluster): more is refused
+MAX_VARIANTS = 10 ** 6
 
 
 def parse_sweep(grid: Sequence[str], random: Sequence[str], n: int, seed: int) -> SweepSpec:
@@ -110,6 +114,11 @@ def parse_sweep(grid: Sequence[str], random: Sequence[str], n: int, seed: int) -
         raise ScenarioError("sweep", "", "at least one --grid or --random")
     if rnd and n < 1:
         raise ScenarioError("--n", n, "an integer >= 1 with --random")
+    count = math.prod(len(vals) for _, vals in axes) * (n if rnd else 1)
+    if count > MAX_VARIANTS:   # before anything is drawn or built (1e10 draws would not finish)
+        flag, value = ("--n", n) if rnd and n > MAX_VARIANTS // max(1, count // n) else ("--grid", " ".join(grid))
+        raise ScenarioError(flag, value if len(str(value)) <= 80 else f"{str(value)[:60]}... ({count} variants)",
+                            f"at most {MAX_VARIANTS} variants in one sweep (this one has {count}); split it")
     rng = np.random.default_rng(seed)
     draws: list[list[float]] = []
     for _ in range(n if rnd else 0):
@@ -248,6 +257,32 @@ def run_sweep(source: ScenarioSource, base_overrides: Sequence[str], spec: Sweep
     return results
 
 
+def _connect(client_cls: Any, scheduler: str, stop: StopRequest | None, timeout: float = 10.0) -> Any:
+    """A Dask client of ``scheduler``, connected in a daemon thread while this one polls ``stop``
+    (a connection can take the whole ``timeout`` [s]); None once a stop is requested."""
+    import threading
+
+    got: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            got["client"] = client_cls(scheduler, timeout=timeout)
+        except Exception as exc:  # noqa: BLE001 - reported below as the scheduler's problem
+            got["error"] = exc
+
+    t = threading.Thread(target=connect, name="actuator-bench-dask-connect", daemon=True)
+    t.start()
+    while t.is_alive():
+        if stop is not None and stop.requested:
+            return None
+        t.join(0.1)
+    if "error" in got:   # unreachable, or something else answers there (its bytes are not Dask's)
+        exc = got["error"]
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ScenarioError("--scheduler", scheduler, f"a reachable Dask scheduler ({type(exc).__name__}: {why[:200]})")
+    return got["client"]
+
+
 def _run_dask(source: ScenarioSource, base: list[str], variants: list[list[str]], scheduler: str, chunk: int,
               progress: Callable[[int, int], None] | None, stop: StopRequest | None = None) -> list[dict[str, Any]]:
     try:
@@ -257,11 +292,10 @@ def _run_dask(source: ScenarioSource, base: list[str], variants: list[list[str]]
     src: ScenarioSource = source
     if not isinstance(source, Mapping) and Path(source).exists():
         src = str(Path(source).resolve())
-    try:
-        client = Client(scheduler, timeout=10)
-    except OSError as exc:
-        raise ScenarioError("--scheduler", scheduler, f"a reachable Dask scheduler ({exc})") from None
     chunks = [variants[i:i + chunk] for i in range(0, len(variants), chunk)]
+    client = _connect(Client, scheduler, stop)
+    if client is None:   # stopped while connecting: nothing ran
+        return [_interrupted() for c in chunks for _ in c]
     parts: list[list[dict[str, Any]] | None] = [None] * len(chunks)
     try:
         futures = [client.submit(run_chunk, src, base, c, pure=False) for c in chunks]
@@ -344,6 +378,11 @@ def write_summary(path: Path, spec: SweepSpec, results: list[dict[str, Any]]) ->
     atomic_write_text(path, json.dumps(clean(summarize(spec, results)), indent=2) + "\n")
 
 
+#: what :func:`write_plot` imports (about a second; it selects the Agg backend when it draws):
+#: imported ahead by ``sweep`` (:func:`actuator_bench.stop.import_ahead`)
+PLOT_IMPORTS = ("matplotlib", "matplotlib.pyplot")
+
+
 def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
                metrics: Sequence[str] = ("rms_error", "u_rms")) -> None:
     """``sweep.png``: a ``--random`` sweep's distribution of rms_error per kind (:func:`write_ecdf`);
@@ -351,6 +390,7 @@ def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
     if spec.random_keys:
         write_ecdf(path, results)
         return
+    imported_ahead()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -394,6 +434,7 @@ def write_plot(path: Path, spec: SweepSpec, results: list[dict[str, Any]],
 def write_ecdf(path: Path, results: list[dict[str, Any]], metric: str = "rms_error") -> None:
     """The empirical distribution (ECDF) of ``metric`` per controller kind, log scale; unacceptable
     rows are marked with a cross, and the legend gives each kind's acceptable fraction."""
+    imported_ahead()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -403,6 +444,7 @@ def write_ecdf(path: Path, results: list[dict[str, Any]], metric: str = "rms_err
     for r in results:
         kinds.setdefault(str(r.get("kind", "")), []).append(r)
     fig, ax = plt.subplots(figsize=(9.5, 4.2))
+    drawn = 0
     for kind, rows in kinds.items():
         vals = sorted((float(r.get(metric, math.nan)), bool(r.get("acceptable"))) for r in rows
                       if math.isfinite(float(r.get(metric, math.nan))))
@@ -412,15 +454,19 @@ def write_ecdf(path: Path, results: list[dict[str, Any]], metric: str = "rms_err
         y = np.arange(1, x.size + 1) / len(rows)      # rows without a value never reach 1
         ok = sum(1 for r in rows if r.get("acceptable") is True) / len(rows)
         line, = ax.step(x, y, where="post", label=f"{kind} ({100 * ok:.0f} % acceptable, n={len(rows)})")
+        drawn += 1
         bad = np.array([not a for _, a in vals])
         if bad.any():
             ax.plot(x[bad], y[bad], "x", color=line.get_color(), ms=6)
-    ax.set_xscale("log")
     ax.set_xlabel(f"{metric} [rad]" if "error" in metric else metric)
     ax.set_ylabel("fraction of draws <= x")
     ax.set_title("Monte Carlo: distribution per controller (x = physically unacceptable)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)   # beside, never on the data
+    if drawn:
+        ax.set_xscale("log")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)   # beside, never on the data
+    else:   # e.g. a sweep stopped before any draw finished
+        ax.text(0.5, 0.5, f"no draw has a finite {metric}", ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
