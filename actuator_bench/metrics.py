@@ -17,7 +17,8 @@ A run is **unacceptable** when any of these holds (thresholds are scenario keys,
   x that of its second quarter (discounted by the growth of the reference velocity's amplitude,
   its running peak, between the same quarters, so a chirp's rising frequency is not counted), judged only when the last
   quarter's rms error exceeds ``metrics.error_growth_floor`` and the scored window is at least
-  ``metrics.error_growth_min_window`` long;
+  ``metrics.error_growth_min_window`` long; with ``plant.faults`` the window starts at the last
+  fault's time (a fault steps the error; what is judged is whether the faulted plant's error grows);
 * a drive-train limit cycle: backlash contact reversals (the load going from one flank of the play
   to the other: |delta_theta| > j0 with the other sign than the last contact) beyond one per sign
   change of the reference acceleration (the load's acceleration sets which flank carries it,
@@ -309,9 +310,13 @@ def judge(tr: Mapping[str, np.ndarray], sc: Scenario, divergence: tuple[float, i
         t_sat = float(t[first + int(np.argmax(c))])
         viol.append(f"applied torque at the drive limit {lim:.4g} N*m {100 * sat:.1f} % of the scored time > "
                     f"max_saturation_fraction {100 * m.max_saturation_fraction:.1f} % (first at t={t_sat:.3f} s)")
-    g, e4, e2, qb = error_growth(tr, m.settle)
+    # a scheduled fault steps the error (a plant the controller does not know from then on): growth
+    # is judged on the window after the last one, the stability of the plant as it then is
+    g_start = max([m.settle] + [f.time for f in p.faults])
+    ag = _first_scored(t, g_start)
+    g, e4, e2, qb = error_growth(tr, g_start)
     out["error_growth"] = g
-    window = float(t[n - 1] - t[a]) + dt if n > a else 0.0
+    window = float(t[n - 1] - t[ag]) + dt if n > ag else 0.0
     if math.isfinite(e4) and e4 > m.error_growth_floor and g > m.max_error_growth and window >= m.error_growth_min_window:
         viol.append(f"tracking error grows: rms {e4:.4g} rad in t={qb[2]:.2f}-{qb[3]:.2f} s is {g:.3g} x the "
                     f"{e2:.4g} rad of t={qb[0]:.2f}-{qb[1]:.2f} s > max_error_growth {m.max_error_growth:g}")

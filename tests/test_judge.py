@@ -148,6 +148,34 @@ def test_the_judge_does_not_import_scipy() -> None:
     assert out.stdout.strip() == "False"
 
 
+def test_error_growth_after_a_fault_is_judged_on_the_faulted_plant() -> None:
+    """A fault at t = 10 s of a 20 s run steps a sine error's amplitude 2.5x: without the fault in
+    the scenario that is growth 2.5 (> 2), with it the window starts at 10 s and the error is
+    steady (growth 1 to round-off); an error growing as exp(0.2 t) after the fault is still flagged
+    with the closed-form ratio of the quarter rms of [10, 20] s."""
+    n = 20000
+    t = np.arange(n) * DT
+    s = np.sin(2 * np.pi * 2.0 * t)
+    step = 1e-2 * np.where(t >= 10.0, 2.5, 1.0) * s
+    base = ["sim.duration=20"]
+    fault = base + ["plant.faults=[{time: 10, kind: open, motor: 1}]"]
+    plain, faulted = load_scenario("paper_simulation", base), load_scenario("paper_simulation", fault)
+    tr = _traces(n, error=step, omega_ref=np.ones(n))
+    v = M.judge(tr, plain, None)
+    assert v["error_growth"] == pytest.approx(2.5, rel=1e-3) and not v["acceptable"]
+    assert v["violations"][0].startswith("tracking error grows")
+    w = M.judge(tr, faulted, None)
+    assert w["error_growth"] == pytest.approx(1.0, rel=1e-3) and w["acceptable"], w["violations"]
+    sigma = 0.2
+    grow = 1e-2 * np.exp(sigma * np.maximum(t - 10.0, 0.0)) * s
+    g = M.judge(_traces(n, error=grow, omega_ref=np.ones(n)), faulted, None)
+
+    def band(a: float, b: float) -> float:   # rms of exp(sigma (t - 10)) * sine over [a, b]
+        return math.sqrt((math.exp(2 * sigma * (b - 10)) - math.exp(2 * sigma * (a - 10))) / (2 * sigma * (b - a)) / 2)
+    assert g["error_growth"] == pytest.approx(band(17.5, 20.0) / band(12.5, 15.0), rel=5e-3)
+    assert not g["acceptable"]
+
+
 def test_verdict_names_number_bound_and_time() -> None:
     sc = load_scenario("paper_simulation", ["sim.duration=1.0"])
     n = 1000
