@@ -539,7 +539,7 @@ def _pid_ff(ctx: ControllerContext) -> PID:
 
 
 # ---------------------------------------------------------------------------------------------------
-# The compensators practitioners compare with (issue 13; sources and equations in docs/compensators.md):
+# The compensators practitioners compare with (sources and equations in docs/compensators.md):
 # lugre, friedland_park, dob, backlash_inverse. Each adds its compensation to the PD law of ``pd``
 # (PD.pd_law: -Kp*e - Kd*e_dot + I*theta_dd_d on the load encoder) and clips the sum to the drive's
 # limit, so that the torque it records is the torque the motors apply (the DOB and Friedland-Park

@@ -15,7 +15,7 @@ from actuator_bench.model import build_model
 from actuator_bench.plant import Plant
 from actuator_bench.scenario import load_scenario
 
-#: the stiff, light, lightly damped set of issue 10
+#: a stiff, light, lightly damped set (an independent reference simulator found 0.5 ms inaccurate on it)
 STIFF = ["plant.gear_ratio=80", "plant.motors.count=4", "plant.backlash.stiffness=2.5e4",
          "plant.backlash.half_width=0.004", "plant.load_inertia=1.7", "plant.friction.viscous=2.5"]
 
