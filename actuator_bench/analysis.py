@@ -103,8 +103,6 @@ from .errors import ScenarioError
 from .laws import b_breakaway_at_rest, contact_half_width, dead_zone_decay
 from .scenario import EXPERIMENT_KINDS, Scenario, Sensors
 
-#: kinds whose loop the linear model (with the describing functions) covers completely
-COVERED_KINDS = ("pd", "coulomb_ff", "pd_equiv", "pid", "pid_ff", "paper_smooth")
 #: kinds whose error model is the paper's eq (43)-(47) (:func:`eq47_analysis`)
 EQ47_KINDS = ("paper", "paper_smooth", "paper_smooth_w")
 
@@ -196,7 +194,8 @@ class LinearController:
 
     ``tf`` discrete (dt = control period), ``gains`` the gains it used (output shaft, SI),
     ``terms`` the terms in the model, ``left_out`` what the linear model leaves out, ``covered``
-    whether the loop is covered completely (see :data:`COVERED_KINDS`).
+    whether the loop is covered completely (not for ``paper`` with its friction or w estimate in
+    the loop, nor for the compensators of :data:`COMPENSATOR_LEFT_OUT`).
     """
 
     kind: str

@@ -50,8 +50,7 @@ import numpy as np
 from .errors import ScenarioError
 from .scenario import Motors
 
-__all__ = ["MotorConstants", "motor_constants", "drive_divisor", "dcmotor_parameters", "steady_output_torque",
-           "current_bandwidth_hz"]
+__all__ = ["MotorConstants", "motor_constants", "drive_divisor", "dcmotor_parameters", "steady_output_torque"]
 
 
 @dataclass(frozen=True)
@@ -141,7 +140,3 @@ def steady_output_torque(omega_output: Any, voltage: float, kt: Sequence[float] 
         total = total + gear_ratio * np.clip(tau, -kt_i * current_limit, kt_i * current_limit)
     return total
 
-
-def current_bandwidth_hz(resistance: float, inductance: float) -> float:
-    """Current-tracking bandwidth of the ``current`` drive, R/(2*pi*L) [Hz] (inf without inductance)."""
-    return float("inf") if inductance <= 0 else resistance / (2.0 * np.pi * inductance)

@@ -253,7 +253,6 @@ class _Estimator:
         self.u = meas["u_command"]
         w = int(round(SG_WINDOW / self.T)) | 1
         self.w_r = signal.savgol_filter(self.th_r, w, SG_ORDER, deriv=1, delta=self.T)
-        self.a_r = signal.savgol_filter(self.th_r, w, SG_ORDER, deriv=2, delta=self.T)
         wl = int(round(SG_WINDOW_LONG / self.T)) | 1
         self.w_s = signal.savgol_filter(self.th_r, wl, SG_ORDER, deriv=1, delta=self.T)
         # sliding for sure: above 3 encoder counts over the long window (the count: the smallest step of the reading)

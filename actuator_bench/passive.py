@@ -11,8 +11,9 @@ Euler update of the activation the exact exponential solution of the bristle ODE
 (see the C file and docs/plant.md, which also give the evidence for not using MuJoCo's
 ``dcmotor`` ``lugre`` attribute: the same equations and the same exact update, but MuJoCo's
 implicit integrators take sigma1 as a constant velocity derivative, which makes the reducer
-respond as if its inertia were J + h*sigma1 while it slides). The callback is C (``csrc/passive.c``), compiled once with the system C
-compiler against the headers shipped in the ``mujoco`` wheel and installed through ``ctypes``, as
+respond as if its inertia were J + h*sigma1 while it slides). The callback is C
+(``csrc/passive.c``), compiled once with the system C compiler against the headers shipped in the
+``mujoco`` wheel and installed through ``ctypes``, as
 MuJoCo's Python docs describe: unlike a Python callback, ``mujoco.batch`` runs it on its own
 threads without the GIL, so a control period of ``substeps`` physics steps is ONE ``mj_step`` /
 ``Batch.step(nstep=substeps)`` call with no Python in between. The law itself is

@@ -25,7 +25,7 @@ Example
 >>> is_import_path("my_pkg.ctrl:Mine"), is_import_path("pd")
 (True, False)
 >>> try:
-...     check_syntax("not a module:Name")
+...     canonical_kind("not a module:Name")
 ... except PluginError as exc:
 ...     print(exc.expected[:50])
 'not a module' is neither a dotted module name (pa
@@ -102,11 +102,6 @@ def _split(kind: str) -> tuple[str, str, bool]:
     if is_file and not left.endswith(".py"):
         raise PluginError(kind, f"the file {left!r} does not end in .py (path/to/file.py:Name)")
     return left, attr, is_file
-
-
-def check_syntax(kind: str) -> None:
-    """Raise :class:`PluginError` if the import-path kind is malformed (nothing is imported)."""
-    _split(kind)
 
 
 def canonical_kind(kind: str) -> str:

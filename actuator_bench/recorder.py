@@ -8,7 +8,7 @@ traces from them (:func:`derive_traces`, the one place where traces are derived)
 streamed to disk, :class:`actuator_bench.sinks.files.RunFiles`) and to the live observers, in chunks
 of exactly ``chunk_rows`` rows. Memory is bounded by the block, whatever the duration.
 
-When ``every`` > 1 the columns the metrics use (:data:`actuator_bench.metrics.TRACES_USED`) are kept
+When ``every`` > 1 the columns the metrics use (:data:`actuator_bench.metrics.METRIC_TRACES`) are kept
 at every control step too, in a second store, so metrics see every control step.
 
 Example

@@ -1539,19 +1539,6 @@ def _assign(raw: dict[str, Any], key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def apply_override(raw: dict[str, Any], assignment: str) -> None:
-    """Apply one ``KEY=VALUE`` (dotted key, YAML-parsed value) to a raw scenario mapping, in place.
-
-    Setting ``reference.kind`` to another kind replaces the whole reference section by that kind's
-    defaults. Setting ``plant.friction.model`` to another model drops the keys the new model does
-    not have (``stribeck`` for ``lugre``; the ``bristle_*`` keys and ``stribeck_velocity`` for
-    ``tustin``) and keeps the shared alpha0, alpha1, alpha2. Several overrides:
-    :func:`apply_overrides` (their order does not matter there).
-    """
-    key, value = _split_assignment(assignment)
-    _assign(raw, key, value)
-
-
 def apply_overrides(raw: dict[str, Any], assignments: Sequence[str]) -> None:
     """Apply ``KEY=VALUE`` overrides to a raw scenario mapping, in place; the result does not
     depend on their order.

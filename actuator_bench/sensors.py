@@ -70,7 +70,7 @@ class _Channel:
     """One encoder and its velocity estimator, for one run (floats) or a batch ((nsim,) arrays)."""
 
     __slots__ = ("op", "quantised", "q", "std", "rngs", "noise", "prev", "vel", "alpha", "first", "noisy", "rounding",
-                 "faults", "f_pos", "f_offset", "f_hold", "f_spike", "f_k")
+                 "faults", "f_pos", "f_offset", "f_hold", "f_k")
 
     def __init__(self, encs: Sequence[Encoder], rngs: Sequence[np.random.Generator], alpha: Sequence[float],
                  op: Ops) -> None:
@@ -108,7 +108,6 @@ class _Channel:
         self.f_pos = 0
         self.f_offset = 0.0
         self.f_hold: float | None = None
-        self.f_spike = 0.0
         self.f_k = 0          # the control step of the next reading
 
     def _faulty(self, k: int, y: Any) -> Any:
