@@ -848,11 +848,6 @@ class ExperimentPlan:
         a = self.step_start(i) + self.ramp_time
         return a, a + self.plateau_time
 
-    def side(self, i: int) -> float:
-        """The sign of the acceleration that led into plateau i (the load rests on that flank after it)."""
-        return 1.0 if self.plateau_velocity(i) > self.plateau_velocity(i - 1) else -1.0
-
-
 def experiment_plan(section: ControllerSection) -> ExperimentPlan:
     """The :class:`ExperimentPlan` of a controller section's ``identification`` keys."""
     g = section.identification

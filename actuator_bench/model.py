@@ -271,7 +271,7 @@ def _make_variant(spec: mujoco.MjSpec, variant: Variant, sc: Scenario) -> None:
     raise ValueError(f"variant: expected run, friction_probe, backlash_probe or motor_probe, got {variant!r}")
 
 
-def _limit_row(model: mujoco.MjModel, data: mujoco.MjData, jnt_slack: int) -> int:
+def _limit_row(data: mujoco.MjData, jnt_slack: int) -> int:
     for i in range(data.nefc):
         if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT and data.efc_id[i] == jnt_slack:
             return i
@@ -289,12 +289,12 @@ def _measure_limit(model: mujoco.MjModel, dof_slack: int, qadr_slack: int, jnt_s
     r = 1e-3 * half_width
     data.qpos[qadr_slack] = half_width + r
     mujoco.mj_forward(model, data)
-    row = _limit_row(model, data, jnt_slack)
+    row = _limit_row(data, jnt_slack)
     f_static = abs(data.efc_aref[row] / data.efc_R[row])
     v = 1e-3
     data.qvel[dof_slack] = v
     mujoco.mj_forward(model, data)
-    row = _limit_row(model, data, jnt_slack)
+    row = _limit_row(data, jnt_slack)
     f_moving = abs(data.efc_aref[row] / data.efc_R[row])
     return f_static / r, (f_moving - f_static) / v
 

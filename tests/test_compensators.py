@@ -351,7 +351,7 @@ def test_bad_compensator_keys_are_refused_in_one_line_naming_the_key(ov: list[st
     assert ei.value.key == key and "\n" not in str(ei.value)
 
 
-def test_the_lugre_nominal_keys_default_from_a_plant_that_has_them(tmp_path) -> None:
+def test_the_lugre_nominal_keys_default_from_a_plant_that_has_them() -> None:
     # a plant friction section with LuGre keys (plant.friction.model: lugre, when the plant has it) sets the
     # nominal beliefs; the Tustin plant has none, and the nominal keeps its own defaults
     from actuator_bench import scenario as S

@@ -55,7 +55,7 @@ def test_gymnasium_check_env_passes_with_only_the_action_scale_recommendation(na
 
 
 @pytest.mark.parametrize("name", list(SHORT))
-def test_the_pd_law_stepped_through_the_env_reproduces_actuator_bench_run(name, tmp_path, capsys):
+def test_the_pd_law_stepped_through_the_env_reproduces_actuator_bench_run(name, tmp_path):
     out = tmp_path / "run"
     assert main(["run", name, *sum((["--set", o] for o in SHORT[name]), []), "--out", str(out)]) == 0
     ref = json.loads((out / "metrics.json").read_text())

@@ -196,7 +196,7 @@ def test_sweep_flags_without_effect_and_bad_random_keys(tmp_path, capsys, extra,
     assert not out.exists()
 
 
-def test_sweep_applies_a_swept_kind_before_the_base_set(tmp_path, capsys):
+def test_sweep_applies_a_swept_kind_before_the_base_set():
     # --set reference.amplitude applies to each swept kind (it is not dropped by the kind's reset)
     from actuator_bench.sweep import build_variants, parse_sweep
 

@@ -192,7 +192,7 @@ def test_a_signal_after_the_stop_line_never_changes_the_exit_status(tmp_path):
     assert "stopped by SIGINT" in one_line(line + rest)
 
 
-def test_a_command_that_stops_at_once_says_so_in_one_line_on_sigterm(tmp_path):
+def test_a_command_that_stops_at_once_says_so_in_one_line_on_sigterm():
     p = start("check", "paper_simulation", "--set", "sim.duration=300")
     time.sleep(2.0)              # 7 runs of 300 s: seconds each
     assert p.poll() is None

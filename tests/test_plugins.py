@@ -193,7 +193,7 @@ def _stable(m: dict) -> dict:
 # ---- run, compare, sweep through the CLI
 
 
-def test_cli_run_of_a_plugin_file_equals_the_builtin_pd_bit_for_bit(plugin_file, tmp_path, capsys, monkeypatch):
+def test_cli_run_of_a_plugin_file_equals_the_builtin_pd_bit_for_bit(plugin_file, tmp_path, monkeypatch):
     monkeypatch.chdir(plugin_file.parent)      # a relative file path, from the current directory
     out = tmp_path / "run"
     assert main(["run", "paper_simulation", "--set", "sim.duration=1.0", "--set", "controller.kind=my_controllers.py:PD",
@@ -269,7 +269,7 @@ def test_cli_compare_with_a_plugin_variant_names_its_directory_safely(plugin_fil
     assert "my_controllers.PD" in capsys.readouterr().out
 
 
-def test_cli_sweep_of_plugin_params_gives_the_metrics_of_run(plugin_file, tmp_path, capsys):
+def test_cli_sweep_of_plugin_params_gives_the_metrics_of_run(plugin_file, tmp_path):
     out = tmp_path / "sw"
     kind = f"{plugin_file}:PD"
     assert main(["sweep", "paper_simulation", "--set", "sim.duration=0.4", "--set", f"controller.kind={kind}",
@@ -287,7 +287,7 @@ def test_cli_sweep_of_plugin_params_gives_the_metrics_of_run(plugin_file, tmp_pa
         assert r["status"] == "ok" and r["acceptable"] == "True"
 
 
-def test_sweep_mixes_batched_builtins_and_a_plugin_in_one_grid(plugin_file, tmp_path, capsys):
+def test_sweep_mixes_batched_builtins_and_a_plugin_in_one_grid(plugin_file, tmp_path):
     out = tmp_path / "mix"
     assert main(["sweep", "paper_simulation", "--set", "sim.duration=0.3",
                  "--grid", f"controller.kind=pd,{plugin_file}:PD", "--out", str(out)]) == 0
