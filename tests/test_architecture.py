@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -116,3 +117,31 @@ def test_nothing_imports_the_cli() -> None:
     g = import_graph()
     importers = sorted(m for m, deps in g.items() if "actuator_bench.cli" in deps and m != "actuator_bench.__main__")
     assert importers == []
+
+
+def _room_table() -> list[tuple[set[str], set[str] | None]]:
+    """(rooms, the imports the table lists or None for "everything") per row of docs/architecture.md's Rooms table."""
+    text = (ROOT.parent / "docs" / "architecture.md").read_text()
+    section = text.split("## Rooms", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 4 or not cells[1].startswith("`"):
+            continue
+        rooms = {f"actuator_bench.{m}" for m in re.findall(r"`([\w.]+)`", cells[1])}
+        listed = None if "everything" in cells[3] else {f"actuator_bench.{m}" for m in re.findall(r"`([\w.]+)`", cells[3])}
+        rows.append((rooms, listed))
+    return rows
+
+
+def test_the_room_table_lists_every_module_and_exactly_its_imports() -> None:
+    g = import_graph()
+    rows = _room_table()
+    listed_rooms = set().union(*(r for r, _ in rows))
+    assert listed_rooms == set(g) - {"actuator_bench"}, sorted(listed_rooms ^ (set(g) - {"actuator_bench"}))
+    for rooms, listed in rows:
+        if listed is None:
+            continue
+        actual = set().union(*(g[m] for m in rooms)) - rooms
+        assert listed == actual, (sorted(rooms), "listed but not imported:", sorted(listed - actual),
+                                  "imported but not listed:", sorted(actual - listed))
