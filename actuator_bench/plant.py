@@ -142,8 +142,8 @@ class Plant:
 
     The loop's calls ``read``/``step``/``warned`` (see :class:`Physics`) return Python floats
     (cheaper arithmetic in the laws than numpy scalars, the same IEEE values); ``step`` also starts
-    the scheduled motor faults due at its control step. After ``on_warning``, :attr:`diverged_step`
-    and :attr:`reason` say when and why. ``set_command``/``advance`` are the same period in two
+    the scheduled motor faults due at its control step. After ``on_warning``, :attr:`reason` says
+    why (the loop knows when). ``set_command``/``advance`` are the same period in two
     calls, for the probes and tests that step the plant by hand.
     """
 
@@ -209,7 +209,6 @@ class Plant:
         self.faults = FaultSchedule(sc.plant.faults, sc.sim.control_period, sc.sim.n_control)
         self._warn = self.d.warning.number           # a live view of the warning counters
         self._clean = self._warn.tobytes()
-        self.diverged_step: int | None = None
         self.reason = ""
         # the per-step calls as closures over prebound locals: fewer instructions per control step
         # than methods looking their attributes up (measured with callgrind: README "Speed")
@@ -283,8 +282,7 @@ class Plant:
         raise NotImplementedError  # pragma: no cover - replaced in __init__
 
     def on_warning(self, step: int) -> bool:
-        """The run stops at control step ``step``: note when and why; nothing is left running (False)."""
-        self.diverged_step = step
+        """The run stops at control step ``step``: note why; nothing is left running (False)."""
         self.reason = self.warning_text()
         return False
 
