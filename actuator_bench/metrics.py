@@ -196,9 +196,8 @@ def error_growth(tr: Mapping[str, np.ndarray], settle: float) -> tuple[float, fl
     second's, discounted by the growth of the reference velocity's amplitude W between them, W(qk) =
     max |omega_ref| from the start of the scored window to the end of quarter k (its running peak).
     A chirp's or a starting ramp's rising speed is discounted; a constant-amplitude sine's is not,
-    whichever of its phases the quarters happen to cover (an rms over each quarter would discount
-    by up to 3x a 12 s window of the 0.05 Hz sine whose second quarter holds a reversal, and so
-    hide an error that grows 4x).
+    whichever of its phases the quarters happen to cover (an rms over each quarter depends on the
+    phase it covers, and that discount hid a real instability: README, "Every run is judged").
     """
     t = tr["time"]
     n = len(t)
