@@ -19,8 +19,6 @@ from actuator_bench.scenario import load_scenario, nominal_overrides
 
 PLANT = ["plant.friction.coulomb=6.5", "plant.friction.viscous=11", "plant.load_inertia=13"]
 KINDS = "coulomb_ff,paper_smooth,pid_ff,lugre,friedland_park,dob,backlash_inverse"
-SCALED = ("load_inertia", "reducer_inertia", "friction.coulomb", "friction.stiction", "friction.viscous",
-          "friction.stribeck", "backlash.half_width", "backlash.stiffness")
 
 
 def main() -> None:

@@ -186,10 +186,6 @@ def _bits(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=float).view(np.int64)
 
 
-def _stable(m: dict) -> dict:
-    return {k: v for k, v in m.items() if k not in ("wall_time_s", "realtime_factor")}
-
-
 # ---- run, compare, sweep through the CLI
 
 
