@@ -539,7 +539,7 @@ def _pid_ff(ctx: ControllerContext) -> PID:
 
 
 # ---------------------------------------------------------------------------------------------------
-# The compensators practitioners compare with (issue 13; sources and equations in docs/compensators.md):
+# The compensators practitioners compare with (sources and equations in docs/compensators.md):
 # lugre, friedland_park, dob, backlash_inverse. Each adds its compensation to the PD law of ``pd``
 # (PD.pd_law: -Kp*e - Kd*e_dot + I*theta_dd_d on the load encoder) and clips the sum to the drive's
 # limit, so that the torque it records is the torque the motors apply (the DOB and Friedland-Park
@@ -847,11 +847,6 @@ class ExperimentPlan:
         """(start, end) of plateau i [s], without the gap phase."""
         a = self.step_start(i) + self.ramp_time
         return a, a + self.plateau_time
-
-    def side(self, i: int) -> float:
-        """The sign of the acceleration that led into plateau i (the load rests on that flank after it)."""
-        return 1.0 if self.plateau_velocity(i) > self.plateau_velocity(i - 1) else -1.0
-
 
 def experiment_plan(section: ControllerSection) -> ExperimentPlan:
     """The :class:`ExperimentPlan` of a controller section's ``identification`` keys."""
