@@ -310,3 +310,21 @@ def test_limit_cycles_reports_json_friendly_solutions() -> None:
     # friction constant (sliding fast): the run at a 2 rad/s ramp shows 17.5 Hz, 0.0182 rad (README)
     assert len(st) == 1 and st[0]["frequency_hz"] == pytest.approx(17.5, rel=0.05)
     assert st[0]["amplitude_rad"] == pytest.approx(0.0182, rel=0.1)
+
+
+@pytest.mark.parametrize("over", [[], ["controller.kind=paper"], ["controller.kp=40", "controller.kd=2"]])
+def test_rho_bound_is_where_the_correction_loop_polynomial_leaves_the_left_half_plane(over: list[str]) -> None:
+    """Second method for the Routh bound rho_max that eq47_analysis reports: the roots of
+    (I s^2 + Kd s + Kp)(s + r) + rho (analysis.correction_loop_poly) are in the open left half plane
+    at 0.99 rho_max and not at 1.01 rho_max."""
+    from actuator_bench.analysis import correction_loop_poly, eq47_analysis
+
+    sc = load_scenario("paper_simulation", over)
+    res = eq47_analysis(sc, n=1)
+    g = res["gains"]
+    rho_max = res["rho_max_rigid_continuous"]
+    r = sc.controller.observer.lambda_over_theta_s
+    assert rho_max > 0
+    for f, stable in ((0.99, True), (1.01, False)):
+        roots = np.roots(correction_loop_poly(g["kp"], g["kd"], g["inertia"], r, f * rho_max))
+        assert bool(np.all(roots.real < 0.0)) is stable, (f, roots)

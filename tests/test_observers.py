@@ -113,6 +113,9 @@ def test_friction_observer_update_is_the_exact_solution_of_eq19_with_eq46_rhs() 
     sol = solve_ivp(lambda t, y: [laws.mu_hat_rhs(y[0], 1.0, e, fo.rate, fo.a, fo.coulomb, fo.rho_mu)],
                     (0.0, dt), [mu0], rtol=1e-12, atol=1e-3)
     assert fo.mu_hat == pytest.approx(sol.y[0, -1], rel=1e-9)
+    # and its F_hat is eq (20) of that mu_hat (laws.friction_hat), at the velocity given
+    assert fo.update(1.0, 0.37, e, dt) == pytest.approx(laws.friction_hat(fo.mu_hat, 0.37, fo.a, fo.b, fo.viscous),
+                                                        rel=1e-14)
 
 
 def test_dead_zone_observer_update_is_the_exact_solution_of_eq22_rhs() -> None:

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from actuator_bench import passive
+from actuator_bench import laws, passive
 from actuator_bench.batch import DETERMINISTIC_METRICS, run_batch
 from actuator_bench.errors import ScenarioError
 from actuator_bench.model import _measure_limit, build_model
@@ -39,9 +39,10 @@ def test_half_width_is_the_archard_integral_of_the_recorded_traces(wear_run):
     kw, j0, K = sc.plant.backlash.wear_rate, sc.plant.backlash.half_width, sc.plant.backlash.stiffness
     T, dt, S = sc.sim.control_period, sc.sim.timestep, sc.sim.substeps
     assert hw[0] == j0 and np.all(np.diff(hw) >= 0) and hw[-1] > 1.2 * j0     # it wore visibly
-    # rectangle sum over the recorded samples (first substep of each period): j0 + k_w*T*sum |C||w|
+    # rectangle sum over the recorded samples (first substep of each period): j0 + T*sum of the
+    # Archard rate k_w*|C||w| (laws.archard_wear_rate: the law the native code integrates)
     f = np.abs(C) * np.abs(w)
-    rect = j0 + kw * T * np.concatenate([[0.0], np.cumsum(f[:-1])])
+    rect = j0 + T * np.concatenate([[0.0], np.cumsum(laws.archard_wear_rate(C, w, kw)[:-1])])
     # discretisation error: the plant integrates every physics step, so period i adds
     # k_w*dt*sum_s f(t_i + s*dt); with f monotone within a period (the mesh mode, 2*pi/sqrt(K/I_eff)
     # >= 29 ms, is much slower than T) each substep differs from f_i by at most |f~_{i+1} - f_i|,
