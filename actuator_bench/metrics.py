@@ -207,8 +207,8 @@ def error_growth(tr: Mapping[str, np.ndarray], settle: float) -> tuple[float, fl
         return float("nan"), float("nan"), float("nan"), ()
     b1, b2, b3 = a + q, a + 2 * q, a + 3 * q
     e2, e4 = _rms(tr["error"], b1, b2), _rms(tr["error"], b3, n)
-    w = np.abs(np.asarray(tr["omega_ref"], dtype=float))
-    v2, v4 = float(np.max(w[a:b2])), float(np.max(w[a:n]))
+    v2 = _max_abs(tr["omega_ref"], a, b2)[0]
+    v4 = max(v2, _max_abs(tr["omega_ref"], b2, n)[0])
     ref_growth = v4 / v2 if v2 > 0 else 1.0
     g = (e4 / e2 if e2 > 0 else (math.inf if e4 > 0 else 1.0)) / max(1.0, ref_growth)
     return g, e4, e2, (float(t[b1]), float(t[b2]), float(t[b3]), float(t[n - 1]))
