@@ -145,7 +145,7 @@ def two_mass_of(sc: Scenario, which: str = "plant") -> TwoMass:
     """The :class:`TwoMass` of scenario ``sc`` with the ``plant`` values or the ``nominal`` ones."""
     p = sc.plant
     if which == "plant":
-        j1 = p.reducer_inertia + p.motors.count * p.motors.rotor_inertia * p.gear_ratio ** 2
+        j1 = p.reducer_side_inertia
         return TwoMass(j1, p.load_inertia, p.backlash.stiffness, p.backlash.damping, p.friction.viscous,
                        p.backlash.half_width, p.torque_limit_output, p.friction.coulomb, p.friction.breakaway)
     if which == "nominal":

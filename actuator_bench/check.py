@@ -56,7 +56,7 @@ from typing import Any
 
 import numpy as np
 
-from .model import FRICTION_IMPEDANCE, reducer_side_inertia
+from .model import FRICTION_IMPEDANCE
 from .runner import run_scenario
 from .scenario import Scenario
 
@@ -83,7 +83,7 @@ CRITERIA = ("rms_error", "max_error", "stuck_fraction", "stick_onsets", "theta_l
 def rest_velocity(sc: Scenario) -> float:
     """|omega_reducer| [rad/s] below which the reducer counts as at rest (module doc)."""
     f_b = sc.plant.friction.breakaway
-    return REST_FACTOR * f_b * (1.0 - FRICTION_IMPEDANCE) * sc.sim.timestep / reducer_side_inertia(sc)
+    return REST_FACTOR * f_b * (1.0 - FRICTION_IMPEDANCE) * sc.sim.timestep / sc.plant.reducer_side_inertia
 
 
 def stick_statistics(omega_reducer: np.ndarray, threshold: float) -> tuple[float, int]:

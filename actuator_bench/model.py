@@ -76,16 +76,10 @@ _INTEGRATORS = {
 EXPLICIT_ACTUATOR_INTEGRATORS = frozenset({"euler", "rk4"})
 
 
-def reducer_side_inertia(sc: Scenario) -> float:
-    """Inertia on the reducer joint [kg*m^2]: output gear plus the rotors reflected by gear_ratio^2."""
-    p = sc.plant
-    return p.reducer_inertia + p.motors.count * p.motors.rotor_inertia * p.gear_ratio ** 2
-
-
 def probe_kv(sc: Scenario) -> float:
     """Velocity gain of the friction probe's servo [N*m*s/rad] (see :data:`PROBE_KV_EXPLICIT_FRACTION`)."""
     if sc.sim.integrator in EXPLICIT_ACTUATOR_INTEGRATORS:
-        return PROBE_KV_EXPLICIT_FRACTION * reducer_side_inertia(sc) / sc.sim.timestep
+        return PROBE_KV_EXPLICIT_FRACTION * sc.plant.reducer_side_inertia / sc.sim.timestep
     return PROBE_KV
 
 
@@ -258,7 +252,7 @@ def _make_variant(spec: mujoco.MjSpec, variant: Variant, sc: Scenario) -> None:
         return
     if variant == "backlash_probe":
         p = sc.plant
-        i_red = p.reducer_inertia + p.motors.count * p.motors.rotor_inertia * p.gear_ratio ** 2
+        i_red = p.reducer_side_inertia
         # hold the output gear: a stiff position servo (natural frequency 0.1/timestep, critically damped)
         kp_hold = i_red * (0.1 / sc.sim.timestep) ** 2
         hold = spec.add_actuator(name="probe_hold", target="reducer", trntype=mujoco.mjtTrn.mjTRN_JOINT)

@@ -372,7 +372,7 @@ def presliding_leg_time(sc: Scenario, amplitude: float = 0.8) -> float:
     f, p = sc.plant.friction, sc.plant
     if not isinstance(f, LugreFriction):
         return 2.0
-    j = p.reducer_inertia + p.motors.count * p.motors.rotor_inertia * p.gear_ratio ** 2
+    j = p.reducer_side_inertia
     lag = (f.bristle_damping + f.viscous / (1.0 - amplitude)) / f.bristle_stiffness
     return max(2.0, PRESLIDING_LEG_TIME_CONSTANTS * max(lag, float(np.sqrt(j / f.bristle_stiffness))))
 

@@ -479,6 +479,11 @@ class Plant:
         return self.motors.count * self.motors.peak_torque * self.gear_ratio
 
     @property
+    def reducer_side_inertia(self) -> float:
+        """Inertia on the reducer joint [kg*m^2]: output gear plus the rotors reflected by gear_ratio^2."""
+        return self.reducer_inertia + self.motors.count * self.motors.rotor_inertia * self.gear_ratio ** 2
+
+    @property
     def gear_peak_torque(self) -> float:
         """The gear train's peak torque rating [N*m] (default 2 x :attr:`torque_limit_output`)."""
         r = self.ratings.gear_peak_torque
@@ -1138,7 +1143,7 @@ def _validate_cross(sc: Scenario) -> Scenario:
                             f"at most {MAX_CONTROL_STEPS * sim.control_period:g} s ({MAX_CONTROL_STEPS:.0e} control steps "
                             f"of sim.control_period = {sim.control_period:g} s)")
     p = sc.plant
-    i_red = p.reducer_inertia + p.motors.count * p.motors.rotor_inertia * p.gear_ratio ** 2
+    i_red = p.reducer_side_inertia
     i_eff = i_red * p.load_inertia / (i_red + p.load_inertia)   # the two inertias against each other
     k_max = (BACKLASH_OMEGA_DT_MAX / sim.timestep) * (BACKLASH_OMEGA_DT_MAX / sim.timestep) * i_eff  # inf, not OverflowError
     if p.backlash.stiffness > k_max:
