@@ -215,6 +215,14 @@ def test_a_load_bouncing_in_the_play_is_balanced_by_its_momentum() -> None:
             assert e.determined and abs(e.value - v) < 0.1 * v and e.ci95[0] <= v <= e.ci95[1], (name, e, v)
 
 
+def _identify_with_oscillation(sc):
+    """identify(sc), and the truth traces of its experiment's oscillation segment."""
+    ident, res = identify(sc)
+    a, b = experiment_plan(experiment_scenario(sc).controller).oscillation
+    m = (res.traces["time"] >= a) & (res.traces["time"] < b)
+    return ident, {k: res.traces[k][m] for k in ("delta_theta", "omega_reducer")}
+
+
 def test_an_oscillation_that_hits_the_flanks_leaves_the_reducer_inertia_undetermined() -> None:
     # j0 = 3 mrad: the oscillation inside the play (half the measured half-width, centred on a tracker of the
     # coasting load) reaches the flank, so u = J_r*theta_r'' + F(w_r) does not hold there (J_r was 5 % off with
@@ -224,11 +232,8 @@ def test_an_oscillation_that_hits_the_flanks_leaves_the_reducer_inertia_undeterm
                                             "plant.backlash.half_width=0.003", "plant.backlash.stiffness=2e4",
                                             "plant.load_inertia=5", "plant.reducer_inertia=0.008"],
                        kinds=("identification",))
-    ident, res = identify(sc)
-    plan = experiment_plan(experiment_scenario(sc).controller)
-    a, b = plan.oscillation
-    m = (res.traces["time"] >= a) & (res.traces["time"] < b)
-    assert np.max(np.abs(res.traces["delta_theta"][m])) >= 0.003       # it did reach a flank (truth)
+    ident, osc = _identify_with_oscillation(sc)
+    assert np.max(np.abs(osc["delta_theta"])) >= 0.003       # it did reach a flank (truth)
     assert not ident.reducer_side_inertia.determined and "oscillation reached" in ident.reducer_side_inertia.reason
     assert not ident.reducer_inertia.determined
     # what the oscillation does not feed stays determined and accurate (ideal encoders: 5 %)
@@ -247,11 +252,8 @@ def test_an_oscillation_in_which_the_reducer_stops_leaves_the_reducer_inertia_un
                                             "plant.backlash.half_width=0.015", "plant.backlash.stiffness=3e3",
                                             "plant.load_inertia=14", "plant.reducer_inertia=0.012"],
                        kinds=("identification",))
-    ident, res = identify(sc)
-    plan = experiment_plan(experiment_scenario(sc).controller)
-    a, b = plan.oscillation
-    m = (res.traces["time"] >= a) & (res.traces["time"] < b)
-    assert np.min(np.abs(res.traces["omega_reducer"][m])) < 0.01          # it did stop (truth)
+    ident, osc = _identify_with_oscillation(sc)
+    assert np.min(np.abs(osc["omega_reducer"])) < 0.01          # it did stop (truth)
     assert not ident.reducer_side_inertia.determined and "of rest" in ident.reducer_side_inertia.reason
     assert not ident.reducer_inertia.determined
     for name, v in (("coulomb", 7.0), ("viscous", 10.0), ("half_width", 0.015), ("stiffness", 3e3),
