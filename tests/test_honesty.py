@@ -286,3 +286,26 @@ def test_a_key_the_settings_leave_unread_is_refused_and_not_written(kind: str) -
     with pytest.raises(ScenarioError):
         load_scenario("paper_simulation", [f"{key}=0.05", "controller.eq42.sign_source=measured"],
                       kinds=("paper", "paper_smooth", "pd"))
+
+
+class _Nameplate:
+    """A plant that has only the drive's nameplate: any other attribute read raises."""
+
+    def __init__(self, p: Any) -> None:
+        self.gear_ratio = p.gear_ratio
+        self.torque_limit_output = p.torque_limit_output
+        self.motors = type("Motors", (), {"count": p.motors.count})()
+
+
+@pytest.mark.parametrize("kind", sorted(REGISTRY))
+def test_the_context_reads_only_the_drives_nameplate_of_the_plant(kind: str) -> None:
+    """context_of is the one place a controller's knowledge is taken from a scenario: of the plant it
+    may read the gear ratio, the motor count and the output torque limit, nothing else (a plant that
+    has nothing else gives the same context and the same command)."""
+    sc = load_scenario("paper_experiment", [f"controller.kind={kind}"])
+    bare = dataclasses.replace(sc, plant=_Nameplate(sc.plant))
+    ctx = context_of(sc)
+    assert context_of(bare) == ctx
+    m = Measurement()
+    m.theta_ref, m.omega_ref, m.theta_load, m.theta_motor = 0.1, 0.2, 0.09, 4.4
+    assert make_controller(context_of(bare)).update(m) == make_controller(ctx).update(m)
