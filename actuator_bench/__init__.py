@@ -27,7 +27,7 @@ __version__ = "0.1.0"
 _EXPORTS: dict[str, str] = {
     "load_scenario": "api", "run": "api", "compare": "api", "sweep": "api",
     "Result": "api", "CompareResult": "api", "SweepResult": "api",
-    "ControllerContext": "control.controllers", "context_of": "control.controllers", "Measurement": "control.sensors",
+    "ControllerContext": "control.base", "context_of": "config.context", "Measurement": "control.sensors",
     "Scenario": "config.scenario", "ScenarioError": "errors", "PluginError": "control.plugins",
 }
 

@@ -7,7 +7,7 @@ Exported from the package (``import actuator_bench as ab``): :func:`load_scenari
 
 A controller handed over in Python (``run(sc, controller=...)``, or a value of ``compare``'s mapping)
 is a **factory** - a class or function called with the one
-:class:`~actuator_bench.control.controllers.ControllerContext` of the scenario - or an **instance** (an
+:class:`~actuator_bench.control.base.ControllerContext` of the scenario - or an **instance** (an
 object with ``update``), used as it is. Either way it is a plug-in
 (:mod:`actuator_bench.control.plugins`): fed :class:`~actuator_bench.control.sensors.Measurement` records only,
 its command clipped by the drive, its run judged like any other. The run's scenario records its kind
@@ -30,9 +30,10 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .config.scenario import Scenario, with_kind, yaml_load
+from .config.scenario import Scenario, with_kind
 from .config.scenario import load_scenario as _load_scenario
-from .control.controllers import ControllerContext
+from .config.yamlio import yaml_load
+from .control.base import ControllerContext
 from .errors import ScenarioError
 from .judge.metrics import verdict_line
 from .outputs.files import RUN_OUTPUTS, SWEEP_OUTPUTS, clear_compare, clear_outputs, ensure_writable_dir, write_compare, write_run
@@ -248,7 +249,7 @@ def run(scenario: Scenario | str | Path, controller: ControllerLike = None, *, o
     controller : str or callable or object, optional
         None: the scenario's ``controller.kind``. A kind string (built-in, ``package.module:Name``,
         ``path/to/file.py:Name`` or an entry point). A factory (class or function) called once with the
-        scenario's :class:`~actuator_bench.control.controllers.ControllerContext`. Or an instance with
+        scenario's :class:`~actuator_bench.control.base.ControllerContext`. Or an instance with
         ``update(measurement) -> float`` (the output-shaft torque [N*m]), used as is: its state carries
         over between runs (pass a factory to start fresh).
     overrides : sequence of str

@@ -84,8 +84,10 @@ from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
 
 from .api import Result, load_scenario
-from .config.scenario import ChirpReference, RampReference, Reference, Scenario, SineReference, StepReference
-from .control.controllers import ControllerContext, context_of
+from .config.context import context_of
+from .config.scenario import Scenario
+from .control.base import ControllerContext
+from .control.reference import ChirpReference, RampReference, Reference, SineReference, StepReference
 from .control.sensors import Measurement
 from .runs.runner import LoopEnd, PreparedRun, plan_run
 

@@ -13,7 +13,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from actuator_bench.config.scenario import load_scenario, nominal_overrides
+from actuator_bench.config.overrides import nominal_overrides
+from actuator_bench.config.scenario import load_scenario
 from actuator_bench.runs.compare import compare
 from actuator_bench.studies.identify import identify, write_identified
 

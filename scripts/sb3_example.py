@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from actuator_bench.cli.argparsing import EXIT_BAD_INPUT, ArgumentParser
-from actuator_bench.control.controllers import make_controller
+from actuator_bench.config.context import make_controller
 from actuator_bench.env import ActuatorEnv
 from actuator_bench.errors import ScenarioError
 

@@ -14,8 +14,10 @@ import control
 import numpy as np
 import pytest
 
-from actuator_bench.config.scenario import CONTROLLER_KINDS, EXPERIMENT_KINDS, load_scenario
-from actuator_bench.control.controllers import context_of, make_controller, pid_gains
+from actuator_bench.config.context import context_of, make_controller
+from actuator_bench.config.scenario import load_scenario
+from actuator_bench.control.kinds.pid import pid_gains
+from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS
 from actuator_bench.control.sensors import Measurement
 from actuator_bench.judge.analysis import (
     TwoMass,

@@ -15,9 +15,10 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.signal import cont2discrete
 
+from actuator_bench.config.context import make_controller
 from actuator_bench.config.scenario import load_scenario
 from actuator_bench.control import laws
-from actuator_bench.control.controllers import lugre_default_k, make_controller
+from actuator_bench.control.kinds.lugre import lugre_default_k
 from actuator_bench.control.observers import BinomialLowpass, DisturbanceObserver, FriedlandParkObserver, LuGreObserver
 from actuator_bench.control.sensors import Measurement
 from actuator_bench.runs.batch import DETERMINISTIC_METRICS, run_batch

@@ -6,16 +6,12 @@ import math
 
 import pytest
 
-from actuator_bench.config.scenario import CONTROLLER_KINDS, MOVED_KEYS, load_scenario
-from actuator_bench.control.controllers import (
-    REGISTRY,
-    SIGNAL_NAMES,
-    context_of,
-    correction_equivalent_gain,
-    make_controller,
-    pid_gains,
-    register,
-)
+from actuator_bench.config.context import context_of, make_controller
+from actuator_bench.config.scenario import load_scenario
+from actuator_bench.config.validation import MOVED_KEYS
+from actuator_bench.control.kinds.eq42 import SIGNAL_NAMES, correction_equivalent_gain
+from actuator_bench.control.kinds.pid import pid_gains
+from actuator_bench.control.registry import CONTROLLER_KINDS, REGISTRY, register
 from actuator_bench.control.sensors import Measurement
 from actuator_bench.errors import ScenarioError
 from actuator_bench.runs.runner import run_scenario
@@ -30,7 +26,7 @@ SIGNALS = {"pd": (), "pd_equiv": (), "pid": (), "coulomb_ff": ("friction_hat",),
 
 def test_registry_is_the_scenario_kinds_and_refuses_duplicates() -> None:
     with pytest.raises(ValueError, match="already registered"):
-        register("pd")(lambda ctx: None)  # type: ignore[arg-type,return-value]
+        register(REGISTRY["pd"])
     assert set(REGISTRY) == set(CONTROLLER_KINDS) == set(SIGNALS)
 
 

@@ -16,8 +16,8 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from actuator_bench.cli import main  # noqa: E402
+from actuator_bench.config.context import make_controller  # noqa: E402
 from actuator_bench.config.scenario import load_scenario  # noqa: E402
-from actuator_bench.control.controllers import make_controller  # noqa: E402
 from actuator_bench.env import ENV_ID, NORMALIZED_ENV_ID, ActuatorEnv  # noqa: E402
 from actuator_bench.judge.metrics import DETERMINISTIC_METRICS  # noqa: E402
 from actuator_bench.runs.recorder import BLOCK_ROWS  # noqa: E402

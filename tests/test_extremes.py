@@ -22,15 +22,11 @@ import pytest
 from mujoco import batch as mjbatch
 
 from actuator_bench import cli
-from actuator_bench.config.scenario import (
-    MAX_INERTIA_RATIO,
-    MJ_MAXVAL,
-    MJ_MINVAL,
-    SQRT_DBL_MAX,
-    load_scenario,
-    nominal_overrides,
-)
+from actuator_bench.config.overrides import nominal_overrides
+from actuator_bench.config.scenario import load_scenario
+from actuator_bench.config.validation import MAX_INERTIA_RATIO
 from actuator_bench.errors import ScenarioError
+from actuator_bench.fields import MJ_MAXVAL, MJ_MINVAL, SQRT_DBL_MAX
 from actuator_bench.plant import mjlog
 
 SHORT = ["--set", "sim.duration=0.05"]

@@ -13,7 +13,8 @@ import sys
 import numpy as np
 import pytest
 
-from actuator_bench.config.scenario import load_scenario, yaml_load
+from actuator_bench.config.scenario import load_scenario
+from actuator_bench.config.yamlio import yaml_load
 from actuator_bench.errors import InputFileError, ScenarioError
 from actuator_bench.outputs.files import write_compare, write_run
 from actuator_bench.runs.compare import compare, compare_document

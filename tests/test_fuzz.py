@@ -31,23 +31,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from actuator_bench import cli
-from actuator_bench.config.scenario import (
-    _BUILTIN_DIR,
-    _SECTION_TYPES,
-    REFERENCE_KINDS,
-    Scenario,
-    _field_meta,
-    _type_hints,
-    key_types,
-    load_scenario,
-    scenario_from_dict,
-)
-from actuator_bench.control.controllers import REGISTRY
+from actuator_bench.config.scenario import BUILTIN_DIR, Scenario, key_types, load_scenario, scenario_from_dict
+from actuator_bench.config.validation import SECTION_TYPES, type_hints
+from actuator_bench.control.reference import REFERENCE_KINDS
+from actuator_bench.control.registry import REGISTRY, users_of
 from actuator_bench.errors import ScenarioError, one_line
 
 FUZZ = dict(deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
-BUILTIN_TEXTS = [p.read_text() for p in sorted(_BUILTIN_DIR.glob("*.yaml"))]
+BUILTIN_TEXTS = [p.read_text() for p in sorted(BUILTIN_DIR.glob("*.yaml"))]
 RESOLVED_TEXT = load_scenario("paper_simulation").to_yaml()
 
 # ----------------------------------------------------------------------------------------------- strategies
@@ -82,8 +74,8 @@ def _valid(ftype: Any, meta: dict[str, Any], name: str) -> st.SearchStrategy:
 
 
 def _field_value(cls: type, f: dataclasses.Field) -> st.SearchStrategy:
-    ftype = _type_hints(cls)[f.name]
-    if ftype in _SECTION_TYPES:
+    ftype = type_hints(cls)[f.name]
+    if ftype in SECTION_TYPES:
         return st.one_of(_section(ftype), JUNK)
     if cls is Scenario and f.name == "reference":
         return st.one_of(_reference(), JUNK)
@@ -122,8 +114,8 @@ SCENARIOS = _section(Scenario)
 def _schema_keys(cls: type = Scenario, prefix: str = "") -> list[str]:
     keys = []
     for f in dataclasses.fields(cls):
-        t = _type_hints(cls)[f.name]
-        if t in _SECTION_TYPES:
+        t = type_hints(cls)[f.name]
+        if t in SECTION_TYPES:
             keys += _schema_keys(t, f"{prefix}{f.name}.")
         elif cls is Scenario and f.name == "reference":
             for rc in REFERENCE_KINDS.values():
@@ -319,7 +311,7 @@ def _context_for(key: str) -> list[str]:
         kind = {"slope": "ramp", "start": "ramp", "time": "step", "f0": "chirp", "f1": "chirp", "sweep_time": "chirp"}
         if parts[1] in kind:
             out.append(f"reference.kind={kind[parts[1]]}")
-    used = (_field_meta(key) or {}).get("used_by")
+    used = users_of(key)
     if key.startswith("controller.") and used:
         out.append(f"controller.kind={[u for u in used if u in REGISTRY][0]}")
     return out
@@ -393,4 +385,4 @@ def test_the_schema_strategies_cover_every_section():
     # every key the loader knows is drawn by the strategies (so the fuzz reaches all of the schema)
     assert len(SCHEMA_KEYS) > 60 and "controller.observer.velocity_deadband" in SCHEMA_KEYS
     assert {"reference.slope", "reference.f1", "reference.time"} <= set(SCHEMA_KEYS)
-    assert all(typing.get_type_hints(c) for c in _SECTION_TYPES)
+    assert all(typing.get_type_hints(c) for c in SECTION_TYPES)

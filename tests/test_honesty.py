@@ -15,15 +15,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from actuator_bench.config.scenario import (
-    CONTROLLER_KINDS,
-    Controller,
-    Scenario,
-    _field_meta,
-    controller_keys_used,
-    load_scenario,
-)
-from actuator_bench.control.controllers import EQ42_VARIANTS, REGISTRY, ControllerContext, context_of, make_controller
+from actuator_bench.config.context import context_of, make_controller
+from actuator_bench.config.keys import field_meta
+from actuator_bench.config.scenario import Scenario, load_scenario
+from actuator_bench.control.base import ControllerContext
+from actuator_bench.control.kinds.eq42 import EQ42_VARIANTS
+from actuator_bench.control.registry import CONTROLLER_KINDS, REGISTRY, ControllerConfig, controller_keys_used
 from actuator_bench.control.sensors import Measurement, SensorBank
 from actuator_bench.errors import ScenarioError
 from actuator_bench.runs.runner import run_scenario
@@ -187,7 +184,7 @@ def test_a_true_state_shift_below_one_count_gives_identical_commands() -> None:
 CONDITIONAL = {("paper", "controller.observer.velocity_deadband"): ("controller.eq42.sign_source", "deadband")}
 
 
-def _perturbed(section: Controller, key: str, kind: str) -> Controller:
+def _perturbed(section: ControllerConfig, key: str, kind: str) -> ControllerConfig:
     """The controller section with ``key`` (dotted, under controller.) changed to another valid value."""
     parts = key.split(".")[1:]
     objs = [section]
@@ -201,7 +198,7 @@ def _perturbed(section: Controller, key: str, kind: str) -> Controller:
     elif isinstance(old, bool):
         new = not old
     elif isinstance(old, str):
-        new = next(c for c in _field_meta(key)["choices"] if c != old)   # another allowed choice
+        new = next(c for c in field_meta(key)["choices"] if c != old)   # another allowed choice
     elif isinstance(old, int):
         new = old + 1
     elif old is None:

@@ -18,8 +18,10 @@ import numpy as np
 import pytest
 import yaml
 
-from actuator_bench.config.scenario import load_scenario, nominal_overrides
-from actuator_bench.control.controllers import context_of, experiment_plan
+from actuator_bench.config.context import context_of
+from actuator_bench.config.overrides import nominal_overrides
+from actuator_bench.config.scenario import load_scenario
+from actuator_bench.control.kinds.identification import experiment_plan
 from actuator_bench.control.laws import tustin_friction
 from actuator_bench.runs.runner import run_scenario
 from actuator_bench.studies.identify import MEASURED, estimate, experiment_scenario, identify

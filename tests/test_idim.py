@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from actuator_bench.config.scenario import load_scenario, nominal_overrides
+from actuator_bench.config.overrides import nominal_overrides
+from actuator_bench.config.scenario import load_scenario
 from actuator_bench.errors import InputFileError, ScenarioError
 from actuator_bench.studies import idim
 from actuator_bench.studies.idim import decimate, identify, identify_from_recording, newey_west

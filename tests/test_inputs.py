@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from actuator_bench import cli
-from actuator_bench.config.scenario import Sim, load_scenario
+from actuator_bench.config.scenario import load_scenario
+from actuator_bench.config.sections import SimConfig
 from actuator_bench.plant.builder import _INTEGRATORS
 from actuator_bench.runs.runner import run_scenario
 from actuator_bench.studies.check import rest_velocity
@@ -232,7 +233,7 @@ def test_rerun_mode_before_the_scenario_keeps_the_scenario(tmp_path):
 
 @pytest.mark.slow
 def test_every_offered_integrator_runs_without_warnings_and_sticks():
-    offered = Sim.__dataclass_fields__["integrator"].metadata["choices"]
+    offered = SimConfig.__dataclass_fields__["integrator"].metadata["choices"]
     assert set(offered) == set(_INTEGRATORS)
     for name in offered:
         sc = load_scenario("paper_simulation", [f"sim.integrator={name}", "sim.duration=2"])

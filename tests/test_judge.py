@@ -239,7 +239,7 @@ def test_sweep_summary_per_kind(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_compare_of_every_kind_reports_verdict_and_loop_margins(tmp_path) -> None:
-    from actuator_bench.config.scenario import CONTROLLER_KINDS, EXPERIMENT_KINDS
+    from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS
 
     p = _cli("compare", "paper_simulation", "--set", "sim.duration=0.3", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
@@ -255,7 +255,7 @@ def test_compare_and_analyze_without_viscous_friction_exit_0_with_complete_json(
     # nominal viscous friction 0 is a valid model (the nominal rigid loop is then a double integrator, on
     # which python-control's stability_margins raises): compare simulated every variant, then crashed
     # before compare.json; analyze crashed for every PD-based kind
-    from actuator_bench.config.scenario import CONTROLLER_KINDS, EXPERIMENT_KINDS
+    from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS
     from actuator_bench.judge.analysis import MARGIN_KEYS
 
     p = _cli("compare", "paper_simulation", "--set", "sim.duration=0.2", "--set", "nominal.friction.viscous=0",
@@ -277,7 +277,7 @@ def test_compare_and_analyze_without_viscous_friction_exit_0_with_complete_json(
 
 @pytest.mark.slow
 def test_analyze_answers_for_every_kind() -> None:
-    from actuator_bench.config.scenario import CONTROLLER_KINDS, EXPERIMENT_KINDS
+    from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS
 
     for kind in CONTROLLER_KINDS:
         p = _cli("analyze", "paper_simulation", "--set", f"controller.kind={kind}", "--json")

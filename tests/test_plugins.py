@@ -21,8 +21,9 @@ import numpy as np
 import pytest
 
 from actuator_bench.cli import main
+from actuator_bench.config.context import context_of
 from actuator_bench.config.scenario import load_scenario
-from actuator_bench.control.controllers import ControllerContext, context_of
+from actuator_bench.control.base import ControllerContext
 from actuator_bench.control.plugins import PluginError, resolve
 from actuator_bench.errors import ScenarioError
 from actuator_bench.runs.runner import run_scenario

@@ -7,12 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from actuator_bench.config.scenario import Controller, controller_keys_unread, controller_keys_used, load_scenario
+from actuator_bench.config.context import make_batch_controller, make_controller
+from actuator_bench.config.scenario import load_scenario
 from actuator_bench.control import laws
-from actuator_bench.control.controllers import REGISTRY, make_batch_controller, make_controller, stack
+from actuator_bench.control.base import stack
 from actuator_bench.control.observers import DeadZoneObserver, FrictionObserver, TransmittedTorqueObserver
 from actuator_bench.control.ops import ARRAY, FLOAT, of
 from actuator_bench.control.ops import stack as stack_objects
+from actuator_bench.control.registry import REGISTRY, ControllerConfig, controller_keys_unread, controller_keys_used
 from actuator_bench.control.sensors import Measurement
 
 FIELDS = ("time", "theta_load", "theta_motor", "omega_load", "omega_motor", "theta_ref", "omega_ref", "alpha_ref")
@@ -43,7 +45,7 @@ OVERRIDES = (
 
 def overrides_for(kind: str, ov: list[str]) -> list[str]:
     """``ov`` without the controller keys ``kind`` does not read (with its own settings: none of ``ov`` sets eq42)."""
-    used = set(controller_keys_used(kind)) - controller_keys_unread(Controller(kind=kind))
+    used = set(controller_keys_used(kind)) - controller_keys_unread(ControllerConfig(kind=kind))
     return [o for o in ov if not o.startswith("controller.") or o.split("=")[0] in used]
 
 

@@ -24,18 +24,19 @@ def register(sub: Any) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
-    from ..config.scenario import CONTROLLER_KINDS
-    from ..judge.analysis import EQ47_KINDS, analyze, eq47_analysis, jsonable, summary_lines
+    from ..control.registry import REGISTRY, kind_of
+    from ..judge.analysis import analyze, eq47_analysis, jsonable, summary_lines
 
     sc = load(args)
-    if sc.controller.kind not in CONTROLLER_KINDS:
+    if sc.controller.kind not in REGISTRY:
         raise ScenarioError("controller.kind", sc.controller.kind, "a built-in kind for analyze (a plug-in has no "
-                            "linear model): " + ", ".join(CONTROLLER_KINDS))
+                            "linear model): " + ", ".join(REGISTRY))
+    eq47_kinds = [name for name, k in REGISTRY.items() if k.eq47]
     rng = (0.01, 1.0)
     if args.dtheta_dot_range is not None:
-        if sc.controller.kind not in EQ47_KINDS:
+        if not kind_of(sc.controller.kind).eq47:
             raise ScenarioError("--dtheta-dot-range", args.dtheta_dot_range,
-                                f"only with controller.kind {', '.join(EQ47_KINDS)} (the eq (47) error model; "
+                                f"only with controller.kind {', '.join(eq47_kinds)} (the eq (47) error model; "
                                 f"this scenario runs {sc.controller.kind})")
         try:
             lo, hi = (float(x) for x in args.dtheta_dot_range.split(","))
@@ -49,7 +50,7 @@ def handle(args: argparse.Namespace) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")   # python-control's notes on its numerics (the results are checked)
         res = analyze(sc)
-        if sc.controller.kind in EQ47_KINDS:
+        if kind_of(sc.controller.kind).eq47:
             res["eq47"] = eq47_analysis(sc, rng)
     if args.json:
         print(json.dumps(jsonable(res), indent=2))

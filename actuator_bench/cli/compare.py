@@ -29,7 +29,7 @@ def register(sub: Any) -> None:
 
 def handle(args: argparse.Namespace) -> int:
     from ..config.scenario import with_kind
-    from ..control.controllers import REGISTRY
+    from ..control.registry import REGISTRY
     from ..outputs.files import RunFiles, check_disk, clear_compare, ensure_writable_dir, output_dir, replaced_line, write_compare
     from ..runs.compare import compare, compare_document, format_table, parse_variants, variant_labels
     from ..runs.runner import RunPlan, plan_run, run_plan

@@ -22,9 +22,9 @@ def register(sub: Any) -> None:
 
 def handle(args: argparse.Namespace) -> int:
     from ..outputs.files import output_dir, write_run
-    from ..studies.identify import identify, summary_lines, write_identified
+    from ..studies.identify import EXPERIMENT, identify, summary_lines, write_identified
 
-    sc = load(args, ("identification",))
+    sc = load(args, (EXPERIMENT,))
     out = output_dir(args.out, "identify_", sc.name)
     bar = progress(args, f"identify {sc.name}")
     try:

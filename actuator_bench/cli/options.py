@@ -83,7 +83,7 @@ def prepare(args: argparse.Namespace) -> None:
     if args.reports_progress:
         args._progress_interval = interval_from_env()
     if args.nominal is not None:
-        from ..config.scenario import nominal_overrides
+        from ..config.overrides import nominal_overrides
 
         given = {a.split("=", 1)[0].strip() for a in args.overrides}   # a --set of the same key wins
         args.overrides = [a for a in nominal_overrides(args.nominal) if a.split("=", 1)[0] not in given] \

@@ -252,7 +252,7 @@ def w_error_direct(delta_theta: Num, stiffness: float, j: float, gamma: float) -
 
 # --------------------------------------------------------------------------------------------------
 # Compensators practitioners compare with (docs/compensators.md): their pure laws. The stateful
-# observers are in actuator_bench.control.observers, the controllers in actuator_bench.control.controllers.
+# observers are in actuator_bench.control.observers, the controller kinds in actuator_bench.control.kinds.
 
 
 def lugre_g(omega: Num, coulomb: float, stiction: float, stribeck_velocity: float) -> Num:

@@ -1,6 +1,6 @@
 """Plug-in controllers: a controller kind that names Python code outside the package.
 
-``controller.kind`` may be, besides a built-in name (:data:`actuator_bench.config.scenario.CONTROLLER_KINDS`):
+``controller.kind`` may be, besides a registered kind (:data:`actuator_bench.control.registry.REGISTRY`):
 
 * an **import path** ``package.module:Name`` (the module importable from ``sys.path``; ``Name`` may
   be dotted, ``module:Outer.Inner``);
@@ -9,7 +9,7 @@
 * the name of an **entry point** of group :data:`GROUP` (``actuator_bench.controllers``) of an
   installed distribution (a built-in name always means the built-in).
 
-``Name`` is called with one :class:`~actuator_bench.control.controllers.ControllerContext` (``params``: the
+``Name`` is called with one :class:`~actuator_bench.control.base.ControllerContext` (``params``: the
 free-form mapping under ``controller.params``; ``nominal``; ``control_period`` [s];
 ``gear_ratio`` [-]; ``motor_count`` [-]; ``torque_limit`` [N*m, output shaft]) and returns an object
 with ``update(measurement) -> float`` (the output-shaft torque [N*m] for the coming control period)
@@ -17,12 +17,13 @@ and optionally ``signals() -> dict`` (internal signals recorded as traces). :cla
 wraps that object: it checks what the plug-in returns and turns any failure into one
 :class:`PluginError` line naming the plug-in. The user's guide is ``docs/api.md``.
 
-This module imports nothing of the package but :mod:`actuator_bench.errors` (the scenario validates
-kinds with it, the controllers build plug-ins with it).
+A plug-in is a kind too, :data:`PLUGIN_KIND`: it reads ``controller.params`` only and has no linear model.
+This module imports nothing of the package but :mod:`actuator_bench.errors` and :mod:`actuator_bench.control.base`
+(the scenario validates kinds with it, the registry builds plug-ins with it).
 
 Example
 -------
->>> is_import_path("my_pkg.ctrl:Mine"), is_import_path("pd")
+>>> is_import_path("my_pkg.ctrl:Mine"), is_import_path("my_kind")
 (True, False)
 >>> try:
 ...     canonical_kind("not a module:Name")
@@ -46,10 +47,11 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..errors import ScenarioError, did_you_mean
+from .base import Kind, NoLinearModel
 
 #: the entry-point group installed distributions register controllers under
 GROUP = "actuator_bench.controllers"
-#: the ``used_by`` tag of the controller keys plug-in kinds read (``controller.params``)
+#: the name of the plug-in kind (:data:`PLUGIN_KIND`): what the refusals say reads ``controller.params``
 PLUGIN = "plug-in"
 #: what a plug-in signal (trace) name must look like
 SIGNAL_NAME = re.compile(r"^[a-z][a-z0-9_]{0,63}$")
@@ -212,7 +214,7 @@ def _real(value: Any) -> bool:
 
 class PluginController:
     """A plug-in's controller object seen through the interface the runner uses (see
-    :class:`actuator_bench.control.controllers.Controller`), with its results checked.
+    :class:`actuator_bench.control.base.Controller`), with its results checked.
 
     ``SIGNAL_NAMES`` are the keys of one ``signals()`` call made right after the plug-in is built
     (none without ``signals``): every later call must return exactly these keys, each a real number.
@@ -293,3 +295,13 @@ class PluginController:
     def signals(self) -> dict[str, float]:
         """The plug-in's signals as a dict (checked)."""
         return dict(zip(self.SIGNAL_NAMES, self.signal_values()))
+
+
+def _no_linear_model(ctx: Any) -> NoLinearModel:
+    return NoLinearModel("a built-in kind for analyze (a plug-in has no linear model)")
+
+
+#: every plug-in is this kind: it reads ``controller.params`` (its own, free-form) and nothing else of the
+#: controller section; it has no linear model; the kind string names its class (:func:`resolve`)
+PLUGIN_KIND = Kind(name=PLUGIN, controller=None, law="your own controller (docs/api.md)", family="plug-in",
+                   reads=("params",), linear=_no_linear_model)

@@ -14,13 +14,12 @@ the whole run), so a run is bit-identical for a seed, memory does not grow with 
 encoder's settings do not change the other's noise.
 
 One bank serves one run (floats) or a batch of runs (every setting and reading an (nsim,) array,
-element i bit-identical to the run of ``cfg[i]`` alone): pass one :class:`~actuator_bench.config.scenario.Sensors`
+element i bit-identical to the run of ``cfg[i]`` alone): pass one :class:`SensorsConfig`
 or a sequence of them.
 
 Example
 -------
->>> from actuator_bench.config.scenario import Sensors, Encoder
->>> s = Sensors(load_encoder=Encoder(counts_per_rev=4096))
+>>> s = SensorsConfig(load_encoder=EncoderConfig(counts_per_rev=4096))
 >>> bank = SensorBank(s, control_period=1e-3, seed=0)
 >>> bank.draw(2)
 >>> m = bank.sample(0, 0.0, 0.001, 0.05)
@@ -32,12 +31,36 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..config.scenario import Encoder, Sensors
+from ..fields import MJ_MAXVAL, param
 from .ops import ARRAY, FLOAT, Ops
+
+# ---- the sensors section of a scenario
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    """An incremental encoder: quantisation and Gaussian noise, sampled every control period."""
+
+    counts_per_rev: int = param(0, "counts/rev", "resolution on its own shaft (0 = ideal, no quantisation)", ge=0)
+    noise_std: float = param(0.0, "rad", "standard deviation of Gaussian noise added before quantisation (<= mjMAXVAL = "
+                             "1e10 rad, the largest angle MuJoCo accepts)", ge=0, le=MJ_MAXVAL)
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    """What a real bench measures: a load encoder and a motor encoder."""
+
+    load_encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    motor_encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    velocity_filter_hz: float = param(0.0, "Hz", "cut-off of the first-order filter on the differentiated angle (0 = none)", ge=0)
+
+
+# ---- the sensors at run time
 
 
 class Measurement:
@@ -87,7 +110,7 @@ class _Channel:
     __slots__ = ("op", "quantised", "q", "std", "rngs", "noise", "prev", "vel", "alpha", "first", "noisy", "rounding",
                  "faults", "f_pos", "f_offset", "f_hold", "f_k")
 
-    def __init__(self, encs: Sequence[Encoder], rngs: Sequence[np.random.Generator], alpha: Sequence[float],
+    def __init__(self, encs: Sequence[EncoderConfig], rngs: Sequence[np.random.Generator], alpha: Sequence[float],
                  op: Ops) -> None:
         self.op = op
         batch = op is ARRAY
@@ -177,16 +200,16 @@ class _Channel:
 class SensorBank:
     """Both encoders and their velocity estimators.
 
-    ``cfg`` and ``seed``: one :class:`~actuator_bench.config.scenario.Sensors` and an int (one run), or
+    ``cfg`` and ``seed``: one :class:`SensorsConfig` and an int (one run), or
     sequences of them (a batch: readings are (nsim,) arrays). ``control_period`` [s] is the sample
     period. ``fault_events`` (one run): {"load" | "motor": [(control step, kind, value), ...]}. Call
     :meth:`draw` before each block of samples.
     """
 
-    def __init__(self, cfg: Sensors | Sequence[Sensors], control_period: float, seed: int | Sequence[int],
+    def __init__(self, cfg: SensorsConfig | Sequence[SensorsConfig], control_period: float, seed: int | Sequence[int],
                  fault_events: Mapping[str, Sequence[tuple[int, str, float]]] | None = None) -> None:
-        batch = not isinstance(cfg, Sensors)
-        cfgs = list(cfg) if not isinstance(cfg, Sensors) else [cfg]
+        batch = not isinstance(cfg, SensorsConfig)
+        cfgs = list(cfg) if not isinstance(cfg, SensorsConfig) else [cfg]
         seeds = list(seed) if not isinstance(seed, int) else [seed]
         if len(seeds) != len(cfgs):
             raise ValueError(f"SensorBank: {len(cfgs)} sensor settings but {len(seeds)} seeds")

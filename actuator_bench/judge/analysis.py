@@ -18,7 +18,7 @@ The model (:func:`two_mass_of`)
     damping, the drive's nameplate torque limit).
 
 The controller (:func:`linear_controller`)
-    The law the scenario's ``controller.kind`` runs, built from :func:`controllers.context_of` like
+    The law the scenario's ``controller.kind`` runs, built from :func:`~actuator_bench.config.context.context_of` like
     the controller itself, as a discrete transfer function y -> -u (u = -C(z) y) on the load encoder
     reading y = theta2(t_k), sampled every control period T:
 
@@ -27,7 +27,7 @@ The controller (:func:`linear_controller`)
       V(z) = alpha (1 - z^-1)/T / (1 - (1 - alpha) z^-1);
     * PD: C = Kp + Kd V (``pd``, ``coulomb_ff``; ``pd_equiv`` with Kp + rho/r);
     * PID: C = Kp + Kd V + Ki T/(1 - z^-1) (the integral includes the current sample, as
-      :class:`controllers.PID`); its anti-windup and clip act only at the drive limit, where the
+      :class:`~actuator_bench.control.kinds.pid.PIDFF`); its anti-windup and clip act only at the drive limit, where the
       saturation describing function takes over;
     * eq (46) correction (``paper_smooth``, ``paper_smooth_w``, ``paper``): phi_k = E phi_{k-1} - rho G e_k
       with E = exp(-r T), G = (1 - E)/r, r = ``controller.observer.lambda_over_theta_s`` (the
@@ -98,13 +98,14 @@ import control
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from ..config.scenario import EXPERIMENT_KINDS, Scenario, Sensors
-from ..control.controllers import ControllerContext, context_of, correction_equivalent_gain, pid_bandwidth, pid_gains
+from ..config.context import context_of
+from ..config.scenario import Scenario
+from ..control.base import ControllerContext, NoLinearModel
+from ..control.kinds.eq42 import ObserverGains
 from ..control.laws import b_breakaway_at_rest, contact_half_width, dead_zone_decay
+from ..control.registry import kind_of
+from ..control.sensors import SensorsConfig
 from ..errors import ScenarioError
-
-#: kinds whose error model is the paper's eq (43)-(47) (:func:`eq47_analysis`)
-EQ47_KINDS = ("paper", "paper_smooth", "paper_smooth_w")
 
 # ---------------------------------------------------------------------------------------------------
 # the mechanics
@@ -195,7 +196,8 @@ class LinearController:
     ``tf`` discrete (dt = control period), ``gains`` the gains it used (output shaft, SI),
     ``terms`` the terms in the model, ``left_out`` what the linear model leaves out, ``covered``
     whether the loop is covered completely (not for ``paper`` with its friction or w estimate in
-    the loop, nor for the compensators of :data:`COMPENSATOR_LEFT_OUT`).
+    the loop, nor for the practitioners' compensators): what the kind's
+    :class:`~actuator_bench.control.base.LinearLaw` says.
     """
 
     kind: str
@@ -206,15 +208,6 @@ class LinearController:
     covered: bool
 
 
-#: the practitioners' compensators (docs/compensators.md): what of each the PD-based linear loop leaves out
-COMPENSATOR_LEFT_OUT: dict[str, str] = {
-    "lugre": "the LuGre observer's bristle state z_hat, driven by the measured velocity and -k*e (a nonlinear feedback path)",
-    "friedland_park": "the Friedland-Park adaptation of the Coulomb level from the command and the measured velocity",
-    "dob": "the disturbance observer's inverse-model loop on the motor encoder (a second measured output)",
-    "backlash_inverse": "the dead-zone inverse's gap loop on both encoders (switching on the flank)",
-}
-
-
 def velocity_estimator(period: float, filter_hz: float) -> control.TransferFunction:
     """V(z): backward difference of the reading over ``period`` [s] through the first-order filter
     of cut-off ``filter_hz`` [Hz] (0 = none), as :class:`sensors.SensorBank` computes it."""
@@ -223,76 +216,32 @@ def velocity_estimator(period: float, filter_hz: float) -> control.TransferFunct
     return control.tf([alpha / period, -alpha / period], [1.0, -(1.0 - alpha)], period)
 
 
-def linear_controller(ctx: ControllerContext, sensors: Sensors) -> LinearController:
-    """The loop part of controller ``ctx.controller.kind`` (module docstring), from its context."""
-    c = ctx.controller
-    kind = c.kind
+def linear_controller(ctx: ControllerContext, sensors: SensorsConfig) -> LinearController:
+    """The loop part of controller ``ctx.controller.kind`` (module docstring): its kind's linear law
+    (:attr:`actuator_bench.control.base.Kind.linear`) as a discrete transfer function, V(z) that of ``sensors``.
+
+    A kind without a loop (an experiment, a plug-in) is refused in one line (:class:`ScenarioError`).
+    """
+    kind = ctx.controller.kind
+    law = kind_of(kind).linear(ctx)
+    if isinstance(law, NoLinearModel):
+        raise ScenarioError("controller.kind", kind, law.expected)
     T = ctx.control_period
     V = velocity_estimator(T, sensors.velocity_filter_hz)
     one = control.tf([1.0], [1.0], T)
-    kp, kd = ctx.kp, ctx.kd
-    gains: dict[str, float] = {}
-    terms: list[str] = []
-    left: list[str] = []
-    o = c.observer
-    if kind in ("pid", "pid_ff"):
-        kp, ki, kd = pid_gains(ctx.total_inertia, pid_bandwidth(ctx))
-        C = kp * one + kd * V + ki * control.tf([T, 0.0], [1.0, -1.0], T)
-        gains = {"kp": kp, "ki": ki, "kd": kd}
-        terms = ["Kp", "Kd*v", "Ki*integral (current sample included)"]
-        left = ["anti-windup and clip (at the drive limit: the saturation describing function)"]
-        if kind == "pid_ff" and c.use_friction_hat:
-            left.append("friction feed-forward of the reference velocity (exogenous)")
-    elif kind == "pd_equiv":
-        kp_eq = kp + correction_equivalent_gain(o.rho, o.lambda_over_theta_s)
-        C = kp_eq * one + kd * V
-        gains = {"kp": kp_eq, "kd": kd}
-        terms = ["Kp + rho/r", "Kd*v"]
-    elif kind in ("pd", "coulomb_ff"):
-        C = kp * one + kd * V
-        gains = {"kp": kp, "kd": kd}
-        terms = ["Kp", "Kd*v"]
-        if kind == "coulomb_ff" and c.use_friction_hat:
-            left.append("friction feed-forward of the reference velocity (exogenous)")
-    elif kind in ("paper", "paper_smooth", "paper_smooth_w"):
-        C = kp * one + kd * V
-        gains = {"kp": kp, "kd": kd}
-        terms = ["Kp", "Kd*v"]
-        if c.use_friction_hat:
-            r = o.lambda_over_theta_s
-            E = math.exp(-r * T)
-            G = (1.0 - E) / r
-            # phi_k = E phi_{k-1} - rho G e_k  ->  phi = -rho G z/(z - E) e; u += phi, so C += rho G z/(z - E)
-            C = C + control.tf([o.rho * G, 0.0], [1.0, -E], T)
-            gains.update({"rho": o.rho, "r": r})
-            terms.append("eq (46) correction rho/(s + r) on F_hat (held-input exact step)")
-            if kind == "paper":
-                C = C - ctx.nominal.friction.viscous * V
-                gains["alpha2_measured"] = ctx.nominal.friction.viscous
-                terms.append("-alpha2_nominal*v (F_hat's viscous term on the measured velocity)")
-                left.append("resets of mu_hat and of the correction at every sign change of the measured velocity "
-                            "(a relay on the differentiated encoder: not a linear loop)")
-            else:
-                left.append("nominal friction part of F_hat (sign of the reference below the deadband: exogenous)")
-        if kind in ("paper", "paper_smooth_w") and c.use_w_hat:
-            left.append("-w_hat: a torque of at most K*j_hat switching with the direct/reverse mode (a bounded "
-                        "disturbance for the loop; paper_smooth_w is judged on paper_smooth's loop)")
-    elif kind in COMPENSATOR_LEFT_OUT:
-        # the PD law they are built on; their compensation feeds back measurements through a nonlinear
-        # or adaptive estimate the linear model does not hold, so the verdict stays conservative
-        C = kp * one + kd * V
-        gains = {"kp": kp, "kd": kd}
-        terms = ["Kp", "Kd*v"]
-        left.append(COMPENSATOR_LEFT_OUT[kind])
-    elif kind in EXPERIMENT_KINDS:
-        raise ScenarioError("controller.kind", kind, "a tracking controller: identification is the experiment of "
-                            "`actuator-bench identify`, which has no loop to analyse")
-    else:  # pragma: no cover - scenario validation refuses other kinds
-        raise ValueError(f"controller.kind {kind!r}: no linear model")
-    # the terms the linear model leaves out: the literal paper's resets (with F_hat) and -w_hat, and the
-    # compensators' own feedback paths
-    covered = not (kind == "paper" and (c.use_friction_hat or c.use_w_hat)) and kind not in COMPENSATOR_LEFT_OUT
-    return LinearController(kind, control.tf(C), gains, tuple(terms), tuple(left), covered)
+    C: Any = None
+    for term in law.terms:
+        if term.what == "y":
+            part = term.coef * one
+        elif term.what == "v":
+            part = term.coef * V
+        elif term.what == "filter":
+            filt = control.tf(list(term.num), list(term.den), T)
+            part = filt if term.coef is None else term.coef * filt
+        else:  # pragma: no cover - a kind's law is checked by the tests of every kind
+            raise ValueError(f"controller.kind {kind}: unknown term {term.what!r} of its linear law")
+        C = part if C is None else C + part
+    return LinearController(kind, control.tf(C), dict(law.gains), tuple(law.names), tuple(law.left_out), law.covered)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -534,7 +483,7 @@ def loop_summary(L: control.TransferFunction) -> dict[str, Any]:
             **vals, "null_reasons": why, "unit_circle_poles_hz": unit_circle_poles(L)}
 
 
-def loop_margins(ctx: ControllerContext, sensors: Sensors, nominal: TwoMass | None = None) -> dict[str, Any]:
+def loop_margins(ctx: ControllerContext, sensors: SensorsConfig, nominal: TwoMass | None = None) -> dict[str, Any]:
     """For compare: the controller's linear loop on the **nominal** rigid and contact two-mass model.
 
     ``nominal`` defaults to the nominal two-mass model of the context (its inertias, viscous
@@ -1055,7 +1004,7 @@ def eq47_analysis(sc: Scenario, dtheta_dot_range: Sequence[float] = (0.01, 1.0),
     if not (lo > 0.0 and math.isfinite(hi)):
         raise ValueError(f"dtheta_dot_range: expected finite values > 0 [rad/s], got {list(dtheta_dot_range)!r}")
     c = sc.controller
-    o = c.observer
+    o = c.section(ObserverGains)
     nom = sc.nominal
     g = sc.plant.gear_ratio
     kp, kd, inertia = c.kp_output(g), c.kd_output(g), nom.load_inertia

@@ -6,7 +6,7 @@ gear train and motors (peak transmitted torque, motor speed) apply to the whole 
 included.
 
 A run is **unacceptable** when any of these holds (thresholds are scenario keys, documented in
-:class:`actuator_bench.config.scenario.Metrics` and :class:`actuator_bench.config.scenario.Ratings`):
+:class:`actuator_bench.config.sections.MetricsConfig` and :class:`actuator_bench.config.sections.RatingsConfig`):
 
 * the simulation diverged, or a plug-in controller failed (status ``controller_error``);
 * peak |C| (``torque_transmitted``) > ``plant.ratings.gear_peak_torque``;

@@ -47,7 +47,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from ..config.scenario import LugreFriction, Motors, Scenario
+from ..config.sections import LugreFrictionConfig, MotorsConfig, Scenario
 from . import drives, mjlog
 from . import native as passive
 
@@ -150,7 +150,7 @@ def _apply_scenario(spec: mujoco.MjSpec, sc: Scenario) -> None:
     red.damping = [p.friction.viscous, 0.0, 0.0]  # linear term only: f = -alpha2 * w
     # Tustin: the breakaway is a frictionloss constraint (it sticks). LuGre: none, the bristle
     # spring holds the shaft (its state actuator is added last, by build_model)
-    red.frictionloss = 0.0 if isinstance(p.friction, LugreFriction) else p.friction.breakaway
+    red.frictionloss = 0.0 if isinstance(p.friction, LugreFrictionConfig) else p.friction.breakaway
     red.solref_friction = [2.0 * sc.sim.timestep, 1.0]
     red.solimp_friction = [FRICTION_IMPEDANCE, FRICTION_IMPEDANCE, 0.001, 0.5, 2.0]
 
@@ -189,7 +189,7 @@ def _apply_scenario(spec: mujoco.MjSpec, sc: Scenario) -> None:
         act.group = groups.get(i, 0)
 
 
-def _set_dcmotor(act: mujoco.MjsActuator, mo: Motors, consts: drives.MotorConstants, j: int,
+def _set_dcmotor(act: mujoco.MjsActuator, mo: MotorsConfig, consts: drives.MotorConstants, j: int,
                  passive_short: bool = False) -> None:
     """Motor ``j`` (0-based) as a MuJoCo dcmotor with its true constants (Kt != Ke through the
     equivalent circuit of :func:`actuator_bench.plant.drives.dcmotor_parameters`).
@@ -335,7 +335,7 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
     _make_variant(spec, variant, sc)
     _add_passive_motor_elements(spec, sc, drives.motor_constants(sc.plant.motors))
     fr = sc.plant.friction
-    if isinstance(fr, LugreFriction):   # after every controlled actuator (its own control is unused)
+    if isinstance(fr, LugreFrictionConfig):   # after every controlled actuator (its own control is unused)
         passive.add_lugre_state(spec, "reducer")
     # the sensor callback also records every actuator's first-substep force (userdata[NUSERDATA:])
     spec.nuserdata = passive.NUSERDATA + len(spec.actuators)
@@ -354,7 +354,7 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
 
     # the Stribeck term of eq (2) or the LuGre model, the first-substep force record and the wear
     # integral: native callbacks (passive.py)
-    if isinstance(fr, LugreFriction):
+    if isinstance(fr, LugreFrictionConfig):
         passive.configure(m, dof("reducer"), dof("slack"), None,
                           (fr.bristle_stiffness, fr.bristle_damping, fr.coulomb, fr.stiction, fr.stribeck_velocity),
                           sc.plant.backlash.wear_rate)
@@ -376,6 +376,6 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
         constants=drives.motor_constants(sc.plant.motors),
         motor_groups=groups,
         short_ids={mot: (m.actuator(f"motor_{mot}_short").id, g) for mot, g in short_groups.items()},
-        lugre_actuator=m.actuator(passive.LUGRE_ACTUATOR).id if isinstance(fr, LugreFriction) else -1,
+        lugre_actuator=m.actuator(passive.LUGRE_ACTUATOR).id if isinstance(fr, LugreFrictionConfig) else -1,
         compile_warnings=tuple(dict.fromkeys(compile_warnings)),
     )

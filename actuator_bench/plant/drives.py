@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config.scenario import Motors
+from ..config.sections import MotorsConfig
 from ..errors import ScenarioError
 
 __all__ = ["MotorConstants", "motor_constants", "drive_divisor", "dcmotor_parameters", "steady_output_torque"]
@@ -67,7 +67,7 @@ class MotorConstants:
     rotor_inertia: np.ndarray
 
 
-def motor_constants(motors: Motors) -> MotorConstants:
+def motor_constants(motors: MotorsConfig) -> MotorConstants:
     """The motors' constants: nominal values, times (1 + sd*z) per motor when ``spread`` is set.
 
     The spread's generator is ``numpy.random.default_rng(spread.seed)``, drawing one (3, count)

@@ -12,8 +12,8 @@ encoder fault changes the reading of sample k. Faults are permanent from then on
 
 Example
 -------
->>> from actuator_bench.config.scenario import Fault
->>> s = FaultSchedule((Fault(time=0.0025, kind="open", motor=2), Fault(time=0.001, kind="spike", sensor="load",
+>>> from actuator_bench.config.sections import FaultConfig
+>>> s = FaultSchedule((FaultConfig(time=0.0025, kind="open", motor=2), FaultConfig(time=0.001, kind="spike", sensor="load",
 ...                    value=0.1)), control_period=0.001, n_steps=5)
 >>> s.steps, s.active_mask(5).tolist()
 ((3, 1), [0.0, 2.0, 0.0, 1.0, 1.0])
@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..config.scenario import MOTOR_FAULTS, Fault, fault_step
+from ..config.sections import MOTOR_FAULTS, FaultConfig, fault_step
 
 __all__ = ["FaultSchedule", "fault_step"]
 
@@ -33,7 +33,7 @@ __all__ = ["FaultSchedule", "fault_step"]
 class FaultSchedule:
     """The scheduled faults of a run, as control steps; motor faults handed out in time order."""
 
-    def __init__(self, faults: Sequence[Fault], control_period: float, n_steps: int) -> None:
+    def __init__(self, faults: Sequence[FaultConfig], control_period: float, n_steps: int) -> None:
         self.faults = tuple(faults)
         self.steps = tuple(fault_step(f.time, control_period) for f in self.faults)
         order = sorted(range(len(self.faults)), key=lambda i: (self.steps[i], i))
@@ -44,7 +44,7 @@ class FaultSchedule:
         self.next_step = self._motor[0][0] if self._motor else n_steps
         self._n = n_steps
 
-    def due(self, k: int) -> list[tuple[int, Fault]]:
+    def due(self, k: int) -> list[tuple[int, FaultConfig]]:
         """The motor faults (index in plant.faults, fault) that start at control step ``k``; advances ``next_step``."""
         out = []
         while self._pos < len(self._motor) and self._motor[self._pos][0] <= k:

@@ -57,7 +57,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from ..config.scenario import Fault, Scenario
+from ..config.sections import FaultConfig, Scenario
 from . import drives, mjlog
 from . import native as passive
 from .builder import BuiltModel
@@ -350,7 +350,7 @@ class Plant:
         s = self._scale
         self._uniform: float | None = float(s[0]) if s is not None and bool(np.all(s == s[0])) else None
 
-    def apply_fault(self, fault: Fault, step: int) -> None:
+    def apply_fault(self, fault: FaultConfig, step: int) -> None:
         """Start a motor fault now, before the physics of control step ``step`` (never told to the controller).
 
         ``open``: the motor's actuator (and its shorted winding) disabled, no torque, no winding

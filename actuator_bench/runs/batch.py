@@ -5,7 +5,7 @@ Scenarios that share a model structure and a time base run together as one
 MjModel per simulation via ``set_models``). Each batch runs :func:`actuator_bench.runs.runner.step_loop`,
 the loop of a single run, with every scalar an ``(nsim,)`` array: the encoders (one
 :class:`~actuator_bench.control.sensors.SensorBank` for all), the controllers (the simulations of each
-controller kind stacked into one vectorised controller, :func:`actuator_bench.control.controllers.stack`),
+controller kind stacked into one vectorised controller, :func:`actuator_bench.control.base.stack`),
 the torque split and the forces of the first substep. MuJoCo's batch is bit-identical to a loop
 over ``MjData``; the laws are one implementation for floats and arrays with the same operations
 in the same order; so each variant's traces, and hence its metrics, are the same bits as ``run``
@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 
 from ..config.scenario import Scenario
-from ..control.controllers import REGISTRY, Controller, stack
+from ..control.base import Controller, stack
+from ..control.registry import REGISTRY, kind_of
 from ..control.sensors import Measurement, SensorBank
 from ..errors import ScenarioError
 from ..judge.metrics import DETERMINISTIC_METRICS, METRIC_TRACES, run_metrics
@@ -76,9 +77,11 @@ def group_key(sc: Scenario) -> tuple:
 
 
 def law_key(sc: Scenario) -> str:
-    """Simulations with equal keys run one stacked controller: the kind and its structural choices."""
-    e = sc.controller.eq42
-    return f"{sc.controller.kind}:{e.sign_source}:{e.viscous_source}:{e.keep_correction}:{e.dz_excitation}"
+    """Simulations with equal keys run one stacked controller: the kind and its structural choices
+    (:attr:`actuator_bench.control.base.Kind.structure`, as the scenario sets them)."""
+    c = sc.controller
+    kind = kind_of(c.kind)
+    return ":".join([c.kind, *(str(kind.effective(c, key)) for key in kind.structure)])
 
 
 class KindSplit:

@@ -37,9 +37,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config.scenario import EXPERIMENT_KINDS, Scenario, with_kind
-from ..control.controllers import REGISTRY, ControllerContext, context_of
+from ..config.context import context_of
+from ..config.scenario import Scenario, with_kind
+from ..control.base import ControllerContext
 from ..control.plugins import is_import_path, is_plugin_kind
+from ..control.registry import DEFAULT_KIND, REGISTRY, compared_kinds
 from ..errors import ScenarioError, did_you_mean
 from ..judge.analysis import jsonable, loop_margins
 from ..outputs.files import jsonable as _jsonable
@@ -50,11 +52,11 @@ TABLE_COLUMNS = ("rms_error", "max_error", "u_rms", "u_total_variation")
 
 
 def parse_variants(text: str | None) -> list[str]:
-    """``"a,b"`` -> ``["a", "b"]``; ``None`` -> every registered controller but the experiment kinds
-    (:data:`~actuator_bench.config.scenario.EXPERIMENT_KINDS`). A name must be a built-in kind or a plug-in
+    """``"a,b"`` -> ``["a", "b"]``; ``None`` -> every registered kind but the experiments
+    (:func:`~actuator_bench.control.registry.compared_kinds`). A name must be a registered kind or a plug-in
     (import path, file path or installed entry point); others are refused."""
     if text is None:
-        return [k for k in REGISTRY if k not in EXPERIMENT_KINDS]
+        return compared_kinds()
     names = [t.strip() for t in text.split(",") if t.strip()]
     allowed = ", ".join(REGISTRY) + ", or a plug-in package.module:Name, path/to/file.py:Name or an installed entry point"
     if not names:
@@ -174,14 +176,14 @@ def verdict_text(m: dict[str, Any], duration: float) -> str:
 
 
 def format_table(results: dict[str, RunResult]) -> str:
-    """A fixed-width table: rank, variant, the TABLE_COLUMNS metrics, rms_error ratio to ``pd`` (a finished
-    one), and the verdict (:func:`verdict_text`). Only the ranked variants get a rank number (``-``
-    for the others: unacceptable or cut short)."""
-    base = results.get("pd")
+    """A fixed-width table: rank, variant, the TABLE_COLUMNS metrics, rms_error ratio to the default kind ``pd``
+    (:data:`~actuator_bench.control.registry.DEFAULT_KIND`, a finished one), and the verdict (:func:`verdict_text`).
+    Only the ranked variants get a rank number (``-`` for the others: unacceptable or cut short)."""
+    base = results.get(DEFAULT_KIND)
     base_rms = base.metrics.get("rms_error") if base is not None and finished(base.metrics) else None
     rank = {n: i + 1 for i, n in enumerate(ranking(results))}
     width = max([15] + [len(n) + 1 for n in results])
-    head = f"{'#':>2} {'variant':<{width}}" + "".join(f"{c:>18}" for c in TABLE_COLUMNS) + f"{'rms/pd':>9}  verdict"
+    head = f"{'#':>2} {'variant':<{width}}" + "".join(f"{c:>18}" for c in TABLE_COLUMNS) + f"{'rms/' + DEFAULT_KIND:>9}  verdict"
     lines = [head, "-" * len(head)]
     order = [n for n in rank] + [n for n in results if n not in rank]
     for name in order:

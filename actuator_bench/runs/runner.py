@@ -48,10 +48,12 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from ..config.scenario import MAX_CONTROL_STEPS, Reference, Scenario
-from ..control.controllers import Controller, ControllerContext, make_controller
+from ..config.context import make_controller
+from ..config.scenario import Scenario
+from ..config.validation import MAX_CONTROL_STEPS
+from ..control.base import Controller, ControllerContext
 from ..control.plugins import PluginError
-from ..control.reference import reference_arrays
+from ..control.reference import Reference, reference_arrays
 from ..control.sensors import Measurement, SensorBank
 from ..errors import ScenarioError, SimulationDiverged
 from ..judge.metrics import METRIC_TRACES, run_metrics
@@ -88,7 +90,7 @@ def check_signal_names(kind: str, names: Sequence[str]) -> None:
 def make_controllers(scenarios: Sequence[Scenario], factory: ControllerFactory | None = None) -> list[Controller]:
     """The controllers of ``scenarios``, their signal names checked (:func:`check_signal_names`): the
     one place the loop builds controllers (one run or a batch). ``factory``: a controller handed over
-    in Python, built instead of ``controller.kind``'s (:func:`actuator_bench.control.controllers.make_controller`)."""
+    in Python, built instead of ``controller.kind``'s (:func:`actuator_bench.config.context.make_controller`)."""
     out = []
     for sc in scenarios:
         law = make_controller(sc, factory)
@@ -445,7 +447,7 @@ def run_scenario(sc: Scenario, progress: ProgressFn | None = None,
 
     ``controller``, if given, is a factory called with the scenario's controller context instead of
     ``controller.kind``'s (a plug-in handed over in Python; see
-    :func:`actuator_bench.control.controllers.make_controller`).
+    :func:`actuator_bench.config.context.make_controller`).
     """
     return run_plan(plan_run(sc, controller=controller), store=store, progress=progress, plant_factory=plant_factory,
                     observers=observers, chunk_steps=chunk_steps, stop=stop)

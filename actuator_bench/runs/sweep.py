@@ -36,8 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from ..config.scenario import apply_overrides, key_types, read_scenario_source, scenario_from_dict, yaml_load
+from ..config.overrides import apply_overrides
+from ..config.scenario import key_types, read_scenario_source, scenario_from_dict
+from ..config.yamlio import yaml_load
 from ..control.plugins import PluginError, canonical_kind, is_import_path
+from ..control.registry import DEFAULT_KIND
 from ..errors import ScenarioError
 from ..judge.metrics import DETERMINISTIC_METRICS
 from ..outputs.files import atomic_path, atomic_write_text
@@ -157,7 +160,7 @@ def sweep_kinds(raw: dict[str, Any], base_overrides: Sequence[str], variants: Se
         r = copy.deepcopy(raw)
         apply_overrides(r, list(base_overrides) + list(ov))   # the order scenario_from_dict applies them in
         ctrl = r.get("controller")
-        kind = ctrl.get("kind", "pd") if isinstance(ctrl, dict) else "pd"
+        kind = ctrl.get("kind", DEFAULT_KIND) if isinstance(ctrl, dict) else DEFAULT_KIND
         if isinstance(kind, str) and kind not in kinds:
             kinds.append(kind)
     return tuple(kinds)

@@ -1,6 +1,6 @@
 """Time-step accuracy check: does the scenario's physics step resolve what the run reports?
 
-The stability bound of :func:`actuator_bench.config.scenario._validate_cross` (gear-contact mode times the
+The stability bound of :func:`actuator_bench.config.validation.validate_cross` (gear-contact mode times the
 step <= 1.5) keeps a run from blowing up; it says nothing about accuracy. ``actuator-bench check``
 re-runs the scenario with ``sim.timestep`` halved and quartered (the control period, the sensors and
 the controller unchanged, so only the physics step changes: twice and four times the substeps per

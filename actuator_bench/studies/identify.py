@@ -1,7 +1,7 @@
 """``actuator-bench identify``: estimate the plant's friction, play, stiffness and inertias from measurements.
 
-The experiment (controller kind ``identification``, :class:`~actuator_bench.control.controllers.IdentificationServo`,
-timing :class:`~actuator_bench.control.controllers.ExperimentPlan`) drives the reducer through plateaus of
+The experiment (controller kind ``identification``, :class:`~actuator_bench.control.kinds.identification.Identification`,
+timing :class:`~actuator_bench.control.kinds.identification.ExperimentPlan`) drives the reducer through plateaus of
 constant velocity both ways with smooth velocity changes between them, a slow reversal, and, during
 the last backward plateau, an oscillation of the reducer inside the play while the load coasts. The
 estimator reads only what a bench measures (:data:`MEASURED`): the two encoder readings and the
@@ -45,7 +45,7 @@ What each parameter is estimated from (output shaft; theta_r = theta_motor/gear_
 Example
 -------
 >>> from actuator_bench.config.scenario import load_scenario
->>> sc = experiment_scenario(load_scenario("paper_simulation", kinds=("identification",)))
+>>> sc = experiment_scenario(load_scenario("paper_simulation", kinds=(EXPERIMENT,)))
 >>> sc.controller.kind, round(sc.sim.duration, 3)
 ('identification', 26.9)
 """
@@ -65,10 +65,12 @@ import yaml
 from scipy import optimize, signal, stats
 
 from ..config.scenario import Scenario
-from ..control.controllers import ExperimentPlan, experiment_plan
+from ..control.kinds.identification import IDENTIFICATION_KIND, ExperimentPlan, experiment_plan
 from ..control.laws import tustin_friction
 from ..errors import ScenarioError
 
+#: the experiment's controller kind (:data:`~actuator_bench.control.kinds.identification.IDENTIFICATION_KIND`)
+EXPERIMENT = IDENTIFICATION_KIND.name
 #: the traces the estimator reads: time, the two encoder readings and the commanded torque (nothing else)
 MEASURED: tuple[str, ...] = ("time", "theta_load_meas", "theta_motor_meas", "u_command")
 #: a parameter is "determined" only if its 95 % interval is narrower than +-this fraction of its value
@@ -192,11 +194,10 @@ def experiment_scenario(sc: Scenario) -> Scenario:
     if sc.plant.motors.drive == "voltage":
         raise ScenarioError("plant.motors.drive", "voltage", "torque or current for identify: it takes the commanded "
                             "torque as the applied one, which a voltage drive's back-EMF breaks")
-    ctrl = dataclasses.replace(sc.controller, kind="identification")
-    plan = experiment_plan(ctrl)
     from ..config.scenario import with_kind
 
-    sc = with_kind(sc, "identification")
+    sc = with_kind(sc, EXPERIMENT)
+    plan = experiment_plan(sc.controller)
     return dataclasses.replace(sc, sim=dataclasses.replace(sc.sim, duration=plan.duration),
                                metrics=dataclasses.replace(sc.metrics, settle=0.0))
 

@@ -68,9 +68,10 @@ from typing import Any, Literal
 import mujoco
 import numpy as np
 
-from ..config.scenario import LUGRE_DAMPING_MIN, LUGRE_STEP_RHO_MAX, _check_scalar, _p
+from ..config.validation import LUGRE_DAMPING_MIN, LUGRE_STEP_RHO_MAX, check_scalar
 from ..control.laws import lugre_steady_state
 from ..errors import ScenarioError, SimulationDiverged
+from ..fields import param
 from ..outputs.files import atomic_path, ensure_writable_dir, write_json
 from ..plant import native
 
@@ -120,14 +121,14 @@ _DRIVE = "drive"
 class Lugre1995:
     """The paper's Table I, the unit mass and the physics step (SI on a slide joint)."""
 
-    sigma0: float = _p(1.0e5, "N/m", "bristle stiffness", gt=0)
-    sigma1: float = _p(math.sqrt(1.0e5), "N*s/m", "bristle damping", ge=0)
-    sigma2: float = _p(0.4, "N*s/m", "viscous friction (the joint damper)", ge=0)
-    coulomb: float = _p(1.0, "N", "Fc, the Coulomb level (g at high speed)", gt=0)
-    static: float = _p(1.5, "N", "Fs, the stiction level g(0) (>= Fc)", gt=0)
-    stribeck_velocity: float = _p(1.0e-3, "m/s", "vs of g(v) = Fc + (Fs - Fc)*exp(-(v/vs)^2)", gt=0)
-    mass: float = _p(1.0, "kg", "the sliding mass", gt=0)
-    timestep: float = _p(1.0e-4, "s", "MuJoCo physics step (a divisor of 1 ms)", gt=0, le=1.0e-3)
+    sigma0: float = param(1.0e5, "N/m", "bristle stiffness", gt=0)
+    sigma1: float = param(math.sqrt(1.0e5), "N*s/m", "bristle damping", ge=0)
+    sigma2: float = param(0.4, "N*s/m", "viscous friction (the joint damper)", ge=0)
+    coulomb: float = param(1.0, "N", "Fc, the Coulomb level (g at high speed)", gt=0)
+    static: float = param(1.5, "N", "Fs, the stiction level g(0) (>= Fc)", gt=0)
+    stribeck_velocity: float = param(1.0e-3, "m/s", "vs of g(v) = Fc + (Fs - Fc)*exp(-(v/vs)^2)", gt=0)
+    mass: float = param(1.0, "kg", "the sliding mass", gt=0)
+    timestep: float = param(1.0e-4, "s", "MuJoCo physics step (a divisor of 1 ms)", gt=0, le=1.0e-3)
 
     @property
     def lugre(self) -> native.LugreParams:
@@ -141,10 +142,10 @@ class Lugre1995:
 
 def check_params(p: Lugre1995) -> Lugre1995:
     """Each value in its range, Fs >= Fc, the timestep a divisor of :data:`SAMPLE_PERIOD`, and the bristle
-    mode integrable at the timestep (the plant's own bounds, :data:`actuator_bench.config.scenario.LUGRE_DAMPING_MIN`
+    mode integrable at the timestep (the plant's own bounds, :data:`actuator_bench.config.validation.LUGRE_DAMPING_MIN`
     and ``LUGRE_STEP_RHO_MAX``, with the mass for J). Raises :class:`~actuator_bench.errors.ScenarioError`."""
     for f in fields(p):
-        _check_scalar(f.name, getattr(p, f.name), float, f.metadata)
+        check_scalar(f.name, getattr(p, f.name), float, f.metadata)
     if p.static < p.coulomb:
         raise ScenarioError("static", p.static, f">= coulomb = {p.coulomb:g} N (Fs >= Fc)")
     ratio = SAMPLE_PERIOD / p.timestep

@@ -64,7 +64,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..config.scenario import Friction, LugreFriction, Scenario
+from ..config.sections import FrictionConfig, LugreFrictionConfig, Scenario
 from ..control.laws import dead_zone_torque, lugre_g, lugre_steady_state, tustin_friction
 from ..errors import ScenarioError
 from ..plant.builder import EXPLICIT_ACTUATOR_INTEGRATORS, MOTOR_PROBE_GROUP, build_model
@@ -208,15 +208,15 @@ def _hold(plant: Plant, torque_output: float, seconds: float) -> tuple[float, fl
     return float(plant.d.qpos[plant.qr] - q0), float(plant.d.qvel[plant.ir])
 
 
-def steady_friction(f: Friction | LugreFriction, omega: Any) -> Any:
+def steady_friction(f: FrictionConfig | LugreFrictionConfig, omega: Any) -> Any:
     """Friction at constant velocity ``omega`` [rad/s] of the plant's model [N*m]: eq (2), or the
     LuGre steady state g(w)*sign(w) + alpha2*w."""
-    if isinstance(f, LugreFriction):
+    if isinstance(f, LugreFrictionConfig):
         return lugre_steady_state(omega, f.coulomb, f.stiction, f.viscous, f.stribeck_velocity)
     return tustin_friction(omega, f.coulomb, f.stiction, f.viscous, f.stribeck)
 
 
-def lugre_breakaway_velocity(f: LugreFriction, rate: float) -> float:
+def lugre_breakaway_velocity(f: LugreFrictionConfig, rate: float) -> float:
     """The velocity [rad/s] that marks breakaway on a LuGre plant ramped at ``rate`` [N*m/s].
 
     It must be well below omega_s (g(v) ~ g(0)) and well above the creep rate at rest,
@@ -228,7 +228,7 @@ def lugre_breakaway_velocity(f: LugreFriction, rate: float) -> float:
     return v if v >= BREAKAWAY_CREEP_FACTOR * creep else float(np.sqrt(f.stribeck_velocity * creep))
 
 
-def lugre_ramp_breakaway(f: LugreFriction, rate: float, velocity: float) -> float:
+def lugre_ramp_breakaway(f: LugreFrictionConfig, rate: float, velocity: float) -> float:
     """Torque [N*m] at which a LuGre shaft ramped from rest at ``rate`` [N*m/s] reaches ``velocity`` [rad/s].
 
     Quasi-static (inertia neglected), w > 0: dz/dt = w*(1 - sigma0*z/g) and the bristle carries the
@@ -250,7 +250,7 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
     f = sc.plant.friction
-    lugre = isinstance(f, LugreFriction)
+    lugre = isinstance(f, LugreFrictionConfig)
     dt = m.opt.timestep
     probe = built.probe_actuator
     n_win = int(round(window / dt))
@@ -266,7 +266,7 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
         # at w_ref is fed forward so the shaft settles at w_ref (the measurement is still the total servo torque)
         d.ctrl[probe] = w_ref + ff_scale * float(steady_friction(f, w_ref))
         settle = settle_time
-        if isinstance(f, LugreFriction):  # the bristle starts at z = 0: wait for it to reach g/sigma0
+        if isinstance(f, LugreFrictionConfig):  # the bristle starts at z = 0: wait for it to reach g/sigma0
             settle = max(settle, LUGRE_SETTLE_TIME_CONSTANTS * f.breakaway / (f.bristle_stiffness * abs(w_ref)))
         for _ in range(int(round(settle / dt))):
             plant.step_physics()
@@ -282,7 +282,7 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
     # breakaway: the motors ramp the output torque from 0 to 2x nominal breakaway over ramp_time
     rate = 2.0 * max(f.breakaway, 1e-3) / ramp_time
     torque_model = steady_friction(f, omega)
-    v_break = lugre_breakaway_velocity(f, rate) if isinstance(f, LugreFriction) else BREAKAWAY_VELOCITY
+    v_break = lugre_breakaway_velocity(f, rate) if isinstance(f, LugreFrictionConfig) else BREAKAWAY_VELOCITY
     d.ctrl[probe] = 0.0
     plant.m.actuator_gainprm[probe, 0] = 0.0      # servo off (kv = 0): gain and bias
     plant.m.actuator_biasprm[probe, 2] = 0.0
@@ -301,7 +301,7 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
             break
     c_disp, c_vel = _hold(plant, 0.9 * f.breakaway, 2.0)
     s_disp, _ = _hold(plant, 1.1 * f.breakaway, 2.0)
-    expected = lugre_ramp_breakaway(f, rate, v_break) if isinstance(f, LugreFriction) else f.breakaway
+    expected = lugre_ramp_breakaway(f, rate, v_break) if isinstance(f, LugreFrictionConfig) else f.breakaway
     _report(progress, velocities.size + 1, velocities.size + 1)
     return FrictionProbe(omega, torque_measured, torque_model, breakaway, f.breakaway, c_disp, c_vel, s_disp,
                          model="lugre" if lugre else "tustin", breakaway_velocity=v_break, ramp_rate=rate,
@@ -388,7 +388,7 @@ def presliding_leg_time(sc: Scenario, amplitude: float = 0.8) -> float:
     in) and the ramp's lag moves the loop's peak by <= 2.5/400 of it.
     """
     f, p = sc.plant.friction, sc.plant
-    if not isinstance(f, LugreFriction):
+    if not isinstance(f, LugreFrictionConfig):
         return 2.0
     j = p.reducer_side_inertia
     lag = (f.bristle_damping + f.viscous / (1.0 - amplitude)) / f.bristle_stiffness
@@ -437,7 +437,7 @@ def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | Non
     i0, i1 = int(round(leg_time / dt)), int(round(3.0 * leg_time / dt))
     seg_t, seg_x = torque[i0:i1 + 1][::-1], disp[i0:i1 + 1][::-1]   # increasing torque for interp
     residual = float(np.interp(0.0, seg_t, seg_x) - disp[-1])
-    if isinstance(f, LugreFriction):
+    if isinstance(f, LugreFrictionConfig):
         g0 = float(lugre_g(0.0, f.coulomb, f.stiction, f.stribeck_velocity))
         slope_model = 1.0 / f.bristle_stiffness
         residual_model = -(g0 / f.bristle_stiffness) * float(np.log1p(-amplitude * amplitude))

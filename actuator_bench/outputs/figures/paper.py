@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ...control.registry import DEFAULT_KIND
 from .common import (
     _RC,
     _finish,
@@ -241,7 +242,7 @@ def build_figures(runs: Sequence[RunData]) -> dict[str, Any]:
     if n == 0:
         raise ValueError("build_figures: no runs")
     sides: list[str | None] = [None] * n
-    if n == 2 and runs[0].name == "pd":
+    if n == 2 and runs[0].name == DEFAULT_KIND:
         sides = ["without compensation", "with compensation"]
     width = 8.0 if n == 1 else 6.5 * n
     figs: dict[str, Any] = {}

@@ -16,7 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from ...control.kinds.eq42 import PAPER_FAMILY
 from ...control.laws import nonlinear_transmitted_torque
+from ...control.registry import DEFAULT_KIND, REGISTRY
 from ...errors import InputFileError
 
 #: traces the figures need; every run writes them (a subset of ``runner.TRACE_COLUMNS``)
@@ -151,7 +153,7 @@ def _read_json(path: Path, what: str) -> Any:
 def _read_scenario_yaml(path: Path) -> dict[str, Any]:
     import yaml
 
-    from ...config.scenario import yaml_load
+    from ...config.yamlio import yaml_load
 
     expected = "the scenario.yaml written by `actuator-bench run` (a YAML mapping)"
     try:
@@ -210,11 +212,12 @@ def _read_compare(path: Path) -> dict[str, Mapping[str, Any]]:
     return variants
 
 
-def select_pair(variants: Mapping[str, Mapping[str, Any]], baseline: str = "pd") -> list[str]:
+def select_pair(variants: Mapping[str, Mapping[str, Any]], baseline: str = DEFAULT_KIND) -> list[str]:
     """The columns of a compare figure: [baseline, best compensated variant] (one name if alone).
 
-    "With compensation" in the paper means its observers, so the best variant named ``paper*``
-    (by rms_error) is preferred; without one, the best other variant. A variant the judge found
+    "With compensation" in the paper means its observers, so the best variant of a kind of the paper's
+    family (``eq42``: ``paper``, ``paper_smooth``, ``paper_smooth_w``; by rms_error) is preferred; without
+    one, the best other variant. The baseline is the default kind (``pd``). A variant the judge found
     physically unacceptable (``acceptable: false``) or cut short (``status: interrupted``: its metrics
     are those of the part that ran) ranks after every finished acceptable one.
 
@@ -239,7 +242,7 @@ def select_pair(variants: Mapping[str, Mapping[str, Any]], baseline: str = "pd")
         return []
     if baseline in variants:
         others = sorted((n for n in names if n != baseline), key=rms)
-        paper = [n for n in others if n.startswith("paper")]
+        paper = [n for n in others if n in REGISTRY and REGISTRY[n].family == PAPER_FAMILY]
         return [baseline] + (paper[:1] or others[:1])
     ranked = sorted(names, key=rms)
     return ranked[:2]
