@@ -87,7 +87,7 @@ from .api import Result, load_scenario
 from .config.context import context_of
 from .config.scenario import Scenario
 from .control.base import ControllerContext
-from .control.reference import ChirpReference, RampReference, Reference, SineReference, StepReference
+from .control.reference import ChirpReference, RampReference, Reference, SineReference, StepReference, TableReference, load_table
 from .control.sensors import Measurement
 from .runs.runner import LoopEnd, PreparedRun, plan_run
 
@@ -106,7 +106,8 @@ def reference_scales(ref: Reference, duration: float) -> tuple[float, float, flo
 
     Sine: |offset| + |A|, |A|*w, |A|*w^2 (w = 2*pi*f); chirp: |offset| + |A|, |A|*w1, |A|*(w1^2 + 2*pi*|f1 - f0|/
     sweep_time) with w1 = 2*pi*max(f0, f1); step: max(|offset|, |offset + amplitude|), 0, 0; ramp: the larger of
-    |offset| and |offset + slope*max(duration - start, 0)|, |slope|, 0. The sine's are its peaks (reached within
+    |offset| and |offset + slope*max(duration - start, 0)|, |slope|, 0; table: its largest |position| and |slope|
+    between rows, 0. The sine's are its peaks (reached within
     a period), the chirp's upper bounds; none depends on the duration but the ramp's angle, so an episode
     shorter than the reference's period keeps the scales of a long one.
 
@@ -125,6 +126,9 @@ def reference_scales(ref: Reference, duration: float) -> tuple[float, float, flo
     if isinstance(ref, RampReference):
         end = ref.offset + ref.slope * max(duration - ref.start, 0.0)
         return max(abs(ref.offset), abs(end)), abs(ref.slope), 0.0
+    if isinstance(ref, TableReference):
+        tt, qq = load_table(ref.file)
+        return float(np.max(np.abs(qq))), float(np.max(np.abs(np.diff(qq) / np.diff(tt)))), 0.0
     raise TypeError(f"reference: unsupported kind {type(ref).__name__}")
 
 

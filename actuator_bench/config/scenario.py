@@ -37,7 +37,7 @@ from .sections import PlantConfig, Scenario
 from .validation import build_section, check_kind, field_type, is_section, validate_cross
 from .yamlio import MAX_SCENARIO_BYTES, YAMLInputError, parse_yaml, refuse_bad_text
 
-__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "read_scenario_source", "builtin_names", "with_kind",
+__all__ = ["Scenario", "load_scenario", "resolve_files", "scenario_from_dict", "read_scenario_source", "builtin_names", "with_kind",
            "key_types", "NOMINAL_FROM_PLANT", "BUILTIN_DIR"]
 
 #: the built-in scenarios (``actuator-bench run NAME``)
@@ -197,8 +197,18 @@ def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = (
 
     See :func:`scenario_from_dict` for the nominal defaults and the controller-key checks.
     """
-    raw, _ = read_scenario_source(source)
-    return scenario_from_dict(raw, overrides, kinds)
+    raw, origin = read_scenario_source(source)
+    base = BUILTIN_DIR if origin.startswith("built-in:") else Path(origin).parent
+    return scenario_from_dict(resolve_files(raw, base), overrides, kinds)
+
+
+def resolve_files(raw: dict[str, Any], base: Path) -> dict[str, Any]:
+    """``raw`` with a relative ``reference.file`` made relative to ``base`` (the scenario file's directory);
+    the mapping is changed in place and returned. Other values are left to the validation."""
+    ref = raw.get("reference")
+    if isinstance(ref, dict) and isinstance(ref.get("file"), str) and ref["file"] and not Path(ref["file"]).is_absolute():
+        ref["file"] = str((base / ref["file"]).resolve())
+    return raw
 
 
 def with_kind(sc: Scenario, kind: str) -> Scenario:

@@ -20,8 +20,18 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from ..control import plugins, registry
-from ..control.reference import ChirpReference, RampReference, Reference, SineReference, StepReference
+from ..control.reference import (
+    ChirpReference,
+    RampReference,
+    Reference,
+    SineReference,
+    StepReference,
+    TableReference,
+    load_table,
+)
 from ..errors import ScenarioError, did_you_mean
 from ..fields import DBL_MAX, MJ_MAXVAL, MJ_MINVAL, SQRT_DBL_MAX
 from .context import context_of
@@ -465,6 +475,11 @@ def _reference_peaks(ref: Reference, duration: float) -> list[tuple[str, float, 
                 (fkey, getattr(ref, fkey.split(".")[1]), "amplitude*2*pi*max(f0, f1) [rad/s]", a * w),
                 (fkey, getattr(ref, fkey.split(".")[1]),
                  "amplitude*((2*pi*max(f0, f1))^2 + 2*pi*|f1 - f0|/sweep_time) [rad/s^2]", a * (w * w + rate))]
+    if isinstance(ref, TableReference):   # (the file's refusals: load_table)
+        tt, qq = load_table(ref.file)
+        slope = float(np.max(np.abs(np.diff(qq) / np.diff(tt))))
+        return [("reference.file", ref.file, "largest |position| [rad]", float(np.max(np.abs(qq)))),
+                ("reference.file", ref.file, "largest |slope| between rows [rad/s]", slope)]
     return []
 
 

@@ -312,6 +312,8 @@ class Kind:
         ``linear(ctx)`` -> :class:`LinearLaw` or :class:`NoLinearModel`: its linear model for ``analyze``.
     experiment : bool
         It runs a designed excitation instead of tracking the reference: ``compare`` leaves it out.
+    compared : bool
+        ``compare`` runs it by default (False: a kind bound to one rig, e.g. ``emps``, whose gains fit no other).
     structure : mapping
         Its own structural choices, keyed by a key under ``controller.`` whose null means the kind's own
         value (the eq (42) variants); one stacked batch per set of effective values.
@@ -335,6 +337,7 @@ class Kind:
     linear: Callable[[ControllerContext], LinearLaw | NoLinearModel]
     sections: tuple[tuple[str, type], ...] = ()
     experiment: bool = False
+    compared: bool = True
     structure: Mapping[str, Any] = field(default_factory=dict)
     conditional: Mapping[str, tuple[str, Any]] = field(default_factory=dict)
     check: Callable[[ControllerContext], None] = _no_check

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 from . import plugins
 from .base import BuiltIn, Controller, ControllerContext, ControllerKeys, Kind, Tunable
-from .kinds import backlash_inverse, dob, eq42, friedland_park, identification, lugre, pd, pid
+from .kinds import backlash_inverse, dob, emps, eq42, friedland_park, identification, lugre, pd, pid
 
 __all__ = ["REGISTRY", "BUILT_IN", "DEFAULT_KIND", "CONTROLLER_KINDS", "EXPERIMENT_KINDS", "ControllerConfig",
            "register", "unregister", "kind_of", "compared_kinds", "build_controller", "controller_config_type",
@@ -56,6 +56,7 @@ BUILT_IN: tuple[Kind, ...] = (
     dob.DOB_KIND,
     backlash_inverse.BACKLASH_INVERSE_KIND,
     identification.IDENTIFICATION_KIND,
+    emps.EMPS_KIND,
 )
 #: the kind a scenario runs when it names none (``controller.kind``'s default), the baseline of compare's ratios
 DEFAULT_KIND: str = BUILT_IN[0].name
@@ -192,8 +193,9 @@ def kind_of(name: str) -> Kind:
 
 
 def compared_kinds() -> list[str]:
-    """The kinds ``compare`` runs by default: every registered kind but the experiments."""
-    return [name for name, k in REGISTRY.items() if not k.experiment]
+    """The kinds ``compare`` runs by default: every registered kind but the experiments and those bound to one rig
+    (:attr:`~actuator_bench.control.base.Kind.compared` False)."""
+    return [name for name, k in REGISTRY.items() if not k.experiment and k.compared]
 
 
 def build_controller(ctx: ControllerContext, factory: Callable[[ControllerContext], Any] | None = None) -> Controller:

@@ -8,7 +8,8 @@ constant over each control period (zero-order hold), and sticks at ``q' = 0`` wh
 integrated in closed form (a first-order linear ODE in ``q'`` on each side of zero, with the exact
 time at which ``q'`` reaches zero), so the simulation has no integration error.
 
-The controller is the EMPS benchmark's law (the data set's README):
+The controller is the bench's ``emps`` kind (:class:`~actuator_bench.control.kinds.emps.EMPS`, the one
+implementation of the EMPS benchmark's law, data/emps/README.md):
 ``nu(k) = kv*(kp*(qg(k) - qm(k)) - (qf(k) - qf(k-1))/T)``, ``qf(k) = (qm(k) + qm(k-1))/2``, ``nu``
 saturated at +-``limit``, on the quantised encoder reading ``qm``; it acts ``delay`` control
 periods after its sample (0: during the next period, as a zero-order hold; 1: one sample later, the
@@ -31,20 +32,10 @@ import math
 
 import numpy as np
 
+from ..control.kinds.emps import EMPS, EMPSGains, emps_command
+from ..control.sensors import Measurement
 
-def emps_command(kp: float, kv: float, reference: float, reading: float, reading_2_before: float, period: float,
-                 limit: float) -> float:
-    """The EMPS law's command [V]: ``kv*(kp*(reference - reading) - (reading - reading_2_before)/(2*period))``,
-    saturated at +-``limit``.
-
-    ``(reading - reading_2_before)/(2*period)`` is the two-tap FIR velocity ``(qf(k) - qf(k-1))/T``
-    with ``qf(k) = (qm(k) + qm(k-1))/2``. kp [1/s], kv [V per unit/s], positions in the axis's unit.
-
-    >>> emps_command(2.0, 3.0, 1.0, 0.5, 0.5, 1e-3, 10.0)
-    3.0
-    """
-    nu = kv * (kp * (reference - reading) - (reading - reading_2_before) / (2.0 * period))
-    return min(limit, max(-limit, nu))
+__all__ = ["emps_command", "advance", "simulate_axis", "ar1_disturbance"]
 
 
 def advance(position: float, velocity: float, force: float, duration: float, inertia: float, viscous: float,
@@ -103,20 +94,16 @@ def simulate_axis(reference: np.ndarray, period: float, *, inertia: float, visco
     q_true = np.empty(n)
     v_true = np.empty(n)
     q = v = 0.0
-    prev1 = prev2 = 0.0   # the readings one and two periods before (at rest before the start)
-    queue = [0.0] * delay
+    law = EMPS(EMPSGains(kp=kp, kv=kv, drive_gain=gain, limit=limit, delay=delay), period, 1.0)
+    meas = Measurement()
     for k in range(n):
         q_true[k], v_true[k] = q, v
         r = round(q / quantum) * quantum if quantum > 0.0 else q
         reading[k] = r
-        if k == 0:
-            prev1 = prev2 = r
-        nu = emps_command(kp, kv, float(ref[k]), r, prev2, period, limit)
-        prev2, prev1 = prev1, r
-        command[k] = nu
-        queue.append(nu)
-        applied = queue.pop(0)
-        f = gain * (applied + (float(pulses[k]) if pulses is not None else 0.0))
+        meas.theta_motor = meas.theta_load = r
+        meas.theta_ref = float(ref[k])
+        f = law.update(meas) + gain * (float(pulses[k]) if pulses is not None else 0.0)
+        command[k] = law.nu
         if disturbance is not None:
             f += float(disturbance[k])
         q, v = advance(q, v, f, period, inertia, viscous, coulomb, offset)
