@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from actuator_bench.config.scenario import load_scenario
-from actuator_bench.control.kinds.emps import EMPS, EMPSGains
 from actuator_bench.control.reference import TableReference, load_table, reference_arrays
-from actuator_bench.control.sensors import Measurement
 from actuator_bench.errors import ScenarioError
 from actuator_bench.runs.runner import run_scenario
 
@@ -81,7 +78,7 @@ def test_table_reference_refusals_are_one_line_naming_the_key(tmp_path, content,
     if content is not None:
         path.write_text(content)
     with pytest.raises(ScenarioError) as err:
-        load_scenario("paper_simulation", [f"reference.kind=table", f"reference.file={path}"])
+        load_scenario("paper_simulation", ["reference.kind=table", f"reference.file={path}"])
     msg = str(err.value)
     assert "reference.file" in msg and needle in msg and "\n" not in msg
 

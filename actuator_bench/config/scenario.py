@@ -37,8 +37,8 @@ from .sections import PlantConfig, Scenario
 from .validation import build_section, check_kind, field_type, is_section, validate_cross
 from .yamlio import MAX_SCENARIO_BYTES, YAMLInputError, parse_yaml, refuse_bad_text
 
-__all__ = ["Scenario", "load_scenario", "resolve_files", "scenario_from_dict", "read_scenario_source", "builtin_names", "with_kind",
-           "key_types", "NOMINAL_FROM_PLANT", "BUILTIN_DIR"]
+__all__ = ["Scenario", "load_scenario", "resolve_files", "scenario_from_dict", "read_scenario_source", "builtin_names",
+           "with_kind", "key_types", "NOMINAL_FROM_PLANT", "BUILTIN_DIR"]
 
 #: the built-in scenarios (``actuator-bench run NAME``)
 BUILTIN_DIR = Path(__file__).parent / "scenarios"

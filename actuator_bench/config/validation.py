@@ -449,7 +449,7 @@ def _validate_drive_envelope(sc: Scenario) -> None:
                                 f"sim.timestep/(R_th*C_th) must stay <= {THERMAL_DT_OVER_TAU_MAX:g}; it diverges past 2)")
 
 
-def _reference_peaks(ref: Reference, duration: float) -> list[tuple[str, float, str, float]]:
+def _reference_peaks(ref: Reference, duration: float) -> list[tuple[str, Any, str, float]]:
     """(key, its value, quantity, bound on it) of the reference's peak |theta_d| [rad], |omega_d| [rad/s]
     and |alpha_d| [rad/s^2] over [0, duration] (closed forms; products with ``*``: inf, not OverflowError)."""
     two_pi = 2.0 * math.pi

@@ -41,7 +41,7 @@ class EMPSGains:
                               "command to the bench is drive_gain*nu", gt=0)
     limit: float = param(10.0, "V", "saturation of nu at +-limit", gt=0)
     delay: int = param(1, "control periods", "nu(k) is applied delay periods after its sample: 1 the EMPS loop, 0 a "
-                       "zero-order hold over the next period", choices=(0, 1))
+                       "zero-order hold over the next period", ge=0, le=1)
 
 
 def emps_command(kp: Any, kv: Any, reference: Any, reading: Any, reading_2_before: Any, period: float, limit: Any,
@@ -112,9 +112,10 @@ def _linear(ctx: ControllerContext) -> LinearLaw:
     T = ctx.control_period
     num = (a * (g.kp + 0.5 / T), 0.0, -a * 0.5 / T)
     den = (1.0, 0.0, 0.0) + ((0.0,) if g.delay == 1 else ())
-    return LinearLaw((Term("filter", None, num, den),), {"g_tau*kv*kp": a * g.kp, "g_tau*kv": a}, ("g_tau*kv*(kp + FIR velocity)",),
-                     ("the +-limit saturation", "reads the motor encoder (theta_motor/gear_ratio), the same as the load "
-                      "encoder only without play"), covered=True)
+    left_out = ("the +-limit saturation",
+                "reads the motor encoder (theta_motor/gear_ratio), the same as the load encoder only without play")
+    return LinearLaw((Term("filter", None, num, den),), {"g_tau*kv*kp": a * g.kp, "g_tau*kv": a},
+                     ("g_tau*kv*(kp + FIR velocity)",), left_out, covered=True)
 
 
 EMPS_KIND = Kind(
