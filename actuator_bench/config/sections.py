@@ -153,18 +153,57 @@ class MotorsConfig:
 
 @dataclass(frozen=True)
 class FrictionConfig:
-    """Tustin friction of eq (2) on the reducer output shaft: F = (a0 + a1 e^(-b|w|) + a2 |w|) sign(w)."""
+    """Tustin friction of eq (2) on the reducer output shaft: F = (a0 + a1 e^(-b|w|) + a2 |w|) sign(w).
+
+    Asymmetric (``coulomb_negative``/``viscous_negative`` given): a0 = Fc+ = ``coulomb`` and a2 = Fv+ =
+    ``viscous`` for w > 0, Fc- and Fv- for w < 0, F(w) = -Fc- + Fv-*w there (the EMPS asymmetric model).
+    F is then its symmetric part (Fc and Fv the means of the two directions: MuJoCo's frictionloss and
+    damping) plus a constant (Fc+ - Fc-)/2 and (Fv+ - Fv-)/2*|w|, the native passive callback's; that
+    constant also acts at rest, which puts the breakaway at Fc+ + a1 forward and -(Fc- + a1) backward.
+    """
 
     model: str = param("tustin", "-", "friction model: tustin (eq 2) | lugre (LuGre, bristle dynamics)", choices=("tustin",))
     coulomb: float = param(8.0, "N*m", "alpha0 of eq (2), Coulomb level", ge=0)
     stiction: float = param(1.5, "N*m", "alpha1 of eq (2), stiction excess (breakaway = alpha0 + alpha1)", ge=0)
     viscous: float = param(16.0, "N*m*s/rad", "alpha2 of eq (2)", ge=0)
     stribeck: float = param(10.0, "s/rad", "beta of eq (2), inverse Stribeck velocity", ge=0)
+    coulomb_negative: float | None = param(None, "N*m", "Coulomb level for negative velocity (null: coulomb, symmetric); "
+                                           "given, coulomb is the positive-velocity level (asymmetric friction)", ge=0,
+                                           optional=True)
+    viscous_negative: float | None = param(None, "N*m*s/rad", "viscous coefficient for negative velocity (null: viscous, "
+                                           "symmetric); given, viscous is the positive-velocity one", ge=0, optional=True)
 
     @property
     def breakaway(self) -> float:
-        """Breakaway torque alpha0 + alpha1 [N*m]."""
+        """Breakaway torque alpha0 + alpha1 [N*m] (positive direction)."""
         return self.coulomb + self.stiction
+
+    @property
+    def asymmetric(self) -> bool:
+        """The two directions differ (``coulomb_negative`` or ``viscous_negative`` given and unequal)."""
+        return self.coulomb_bias != 0.0 or self.viscous_bias != 0.0
+
+    @property
+    def coulomb_mean(self) -> float:
+        """(Fc+ + Fc-)/2 [N*m]: the symmetric Coulomb part (coulomb when symmetric)."""
+        neg = self.coulomb if self.coulomb_negative is None else self.coulomb_negative
+        return 0.5 * (self.coulomb + neg) if neg != self.coulomb else self.coulomb
+
+    @property
+    def viscous_mean(self) -> float:
+        """(Fv+ + Fv-)/2 [N*m*s/rad]: the symmetric viscous part (viscous when symmetric)."""
+        neg = self.viscous if self.viscous_negative is None else self.viscous_negative
+        return 0.5 * (self.viscous + neg) if neg != self.viscous else self.viscous
+
+    @property
+    def coulomb_bias(self) -> float:
+        """(Fc+ - Fc-)/2 [N*m]: F - (its symmetric part) is this constant plus viscous_bias*|w| in both directions."""
+        return 0.0 if self.coulomb_negative is None else 0.5 * (self.coulomb - self.coulomb_negative)
+
+    @property
+    def viscous_bias(self) -> float:
+        """(Fv+ - Fv-)/2 [N*m*s/rad] (see :attr:`coulomb_bias`)."""
+        return 0.0 if self.viscous_negative is None else 0.5 * (self.viscous - self.viscous_negative)
 
     @property
     def equivalent_stribeck(self) -> float:
@@ -223,6 +262,8 @@ class BacklashConfig:
     stiffness: float = param(1.0e4, "N*m/rad", "K: torque per radian past the edge", gt=0)
     damping: float = param(0.0, "N*m*s/rad", "contact damping past the edge (0 = the paper's pure spring)", ge=0)
     wear_rate: float = param(0.0, "rad/(N*m*rad)", "k_w of dj0/dt = k_w*|C|*|w_reducer| (Archard wear; 0 = no wear)", ge=0)
+    enabled: bool = param(True, "-", "false: no play at all: the slack joint is removed and the load is fixed to the reducer "
+                          "output (one rigid axis); the other backlash keys must then keep their defaults")
 
 
 MOTOR_FAULTS = ("open", "short", "weak")
@@ -283,6 +324,8 @@ class PlantConfig:
     # plant.friction.model chooses the dataclass: (discriminator, {value: dataclass}, default value)
     friction: FrictionModel = field(default_factory=FrictionConfig, metadata={"variants": ("model", FRICTION_MODELS, "tustin")})
     backlash: BacklashConfig = field(default_factory=BacklashConfig)
+    offset: float = param(0.0, "N*m", "constant torque the axis needs to stand still, the offset of tau = I*q'' + F(q') + "
+                          "offset (EMPS's model; N on a prismatic axis): the plant applies -offset to the reducer joint")
     ratings: RatingsConfig = field(default_factory=RatingsConfig)
     faults: tuple[FaultConfig, ...] = param((), "-", "scheduled faults, never told to the controller (see Fault)")
 

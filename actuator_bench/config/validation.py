@@ -40,6 +40,7 @@ from .sections import (
     MAX_FAULTS,
     MOTOR_DEFAULTS,
     MOTOR_FAULTS,
+    BacklashConfig,
     LugreFrictionConfig,
     PlantConfig,
     Scenario,
@@ -290,6 +291,18 @@ LUGRE_STEP_RHO_MAX = 3.2
 _ONE_PASS_INTEGRATORS = ("implicitfast", "implicit", "euler", "discrete")
 
 
+def _validate_rigid(p: PlantConfig) -> None:
+    """Without play (``plant.backlash.enabled: false``) the other backlash keys act on nothing: refused unless at their
+    defaults."""
+    if p.backlash.enabled:
+        return
+    for f in dataclasses.fields(BacklashConfig):
+        value = getattr(p.backlash, f.name)
+        if f.name != "enabled" and value != f.default:
+            raise ScenarioError(f"plant.backlash.{f.name}", value, f"its default {f.default!r} with plant.backlash.enabled "
+                                "false (no play: the slack joint is removed, the key would act on nothing)")
+
+
 def _validate_friction_and_wear(sim: SimConfig, p: PlantConfig, i_red: float) -> None:
     """LuGre checks: a supported integrator; the bristle mode integrable at the timestep."""
     f = p.friction
@@ -514,9 +527,10 @@ def validate_cross(sc: Scenario) -> Scenario:
     _validate_envelope(sc)
     p = sc.plant
     i_red = p.reducer_side_inertia
+    _validate_rigid(p)
     i_eff = i_red * p.load_inertia / (i_red + p.load_inertia)   # the two inertias against each other
     k_max = (BACKLASH_OMEGA_DT_MAX / sim.timestep) * (BACKLASH_OMEGA_DT_MAX / sim.timestep) * i_eff  # inf, not OverflowError
-    if p.backlash.stiffness > k_max:
+    if p.backlash.enabled and p.backlash.stiffness > k_max:
         raise ScenarioError("plant.backlash.stiffness", p.backlash.stiffness,
                             f"<= {k_max:.4g} N*m/rad for sim.timestep = {sim.timestep:g} s (the gear-contact mode "
                             f"sqrt(K/I_eff), I_eff = {i_eff:.4g} kg*m^2, times the timestep must stay <= "

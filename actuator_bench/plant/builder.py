@@ -147,16 +147,22 @@ def _apply_scenario(spec: mujoco.MjSpec, sc: Scenario) -> None:
     spec.option.noslip_iterations = sc.sim.noslip_iterations
 
     red = spec.joint("reducer")
-    red.damping = [p.friction.viscous, 0.0, 0.0]  # linear term only: f = -alpha2 * w
+    fr = p.friction
+    # linear term only: f = -alpha2 * w (asymmetric Tustin friction: the mean of the two directions; the rest
+    # is the native bias term, see FrictionConfig)
+    red.damping = [fr.viscous if isinstance(fr, LugreFrictionConfig) else fr.viscous_mean, 0.0, 0.0]
     # Tustin: the breakaway is a frictionloss constraint (it sticks). LuGre: none, the bristle
     # spring holds the shaft (its state actuator is added last, by build_model)
-    red.frictionloss = 0.0 if isinstance(p.friction, LugreFrictionConfig) else p.friction.breakaway
+    red.frictionloss = 0.0 if isinstance(fr, LugreFrictionConfig) else fr.coulomb_mean + fr.stiction
     red.solref_friction = [2.0 * sc.sim.timestep, 1.0]
     red.solimp_friction = [FRICTION_IMPEDANCE, FRICTION_IMPEDANCE, 0.001, 0.5, 2.0]
 
     slack = spec.joint("slack")
-    slack.range = [-p.backlash.half_width, p.backlash.half_width]
-    slack.solimp_limit = [LIMIT_IMPEDANCE, LIMIT_IMPEDANCE, 0.001, 0.5, 2.0]
+    if not p.backlash.enabled:   # no play: the load body, without a joint of its own, moves with the reducer
+        spec.delete(slack)
+    else:
+        slack.range = [-p.backlash.half_width, p.backlash.half_width]
+        slack.solimp_limit = [LIMIT_IMPEDANCE, LIMIT_IMPEDANCE, 0.001, 0.5, 2.0]
 
     for name, inertia in (("reducer", p.reducer_inertia), ("load", p.load_inertia)):
         body = spec.body(name)
@@ -272,6 +278,8 @@ def _make_variant(spec: mujoco.MjSpec, variant: Variant, sc: Scenario) -> None:
         return
     if variant == "backlash_probe":
         p = sc.plant
+        if not p.backlash.enabled:
+            raise ValueError("variant backlash_probe: the plant has no play (plant.backlash.enabled false)")
         i_red = p.reducer_side_inertia
         # hold the output gear: a stiff position servo (natural frequency 0.1/timestep, critically damped)
         kp_hold = i_red * (0.1 / sc.sim.timestep) ** 2
@@ -327,11 +335,13 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
 
     # calibration on the run variant; probe variants only add actuators, which leave the limit's
     # effective inertia (dof_invweight0) unchanged - measured again on the final model below.
-    m = compile_with((1.0, 1.0))
-    jnt = m.joint("slack")
-    k_unit, d_unit = _measure_limit(m, int(jnt.dofadr[0]), int(jnt.qposadr[0]), jnt.id, bl.half_width)
-    solref = (bl.stiffness / k_unit, bl.damping / d_unit)
-    spec.joint("slack").solref_limit = [-solref[0], -solref[1]]
+    solref = (0.0, 0.0)
+    if bl.enabled:
+        m = compile_with((1.0, 1.0))
+        jnt = m.joint("slack")
+        k_unit, d_unit = _measure_limit(m, int(jnt.dofadr[0]), int(jnt.qposadr[0]), jnt.id, bl.half_width)
+        solref = (bl.stiffness / k_unit, bl.damping / d_unit)
+        spec.joint("slack").solref_limit = [-solref[0], -solref[1]]
     _make_variant(spec, variant, sc)
     _add_passive_motor_elements(spec, sc, drives.motor_constants(sc.plant.motors))
     fr = sc.plant.friction
@@ -343,8 +353,10 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
     groups, short_groups = _fault_groups(sc)
     for g in short_groups.values():   # the shorted windings exist only from their fault on
         m.opt.disableactuator |= 1 << g
-    jnt = m.joint("slack")
-    k_meas, d_meas = _measure_limit(m, int(jnt.dofadr[0]), int(jnt.qposadr[0]), jnt.id, bl.half_width)
+    k_meas = d_meas = 0.0   # (no play: no limit to measure; BuiltModel.dof_slack is -1)
+    if bl.enabled:
+        jnt = m.joint("slack")
+        k_meas, d_meas = _measure_limit(m, int(jnt.dofadr[0]), int(jnt.qposadr[0]), jnt.id, bl.half_width)
 
     def dof(name: str) -> int:
         try:
@@ -357,9 +369,10 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
     if isinstance(fr, LugreFrictionConfig):
         passive.configure(m, dof("reducer"), dof("slack"), None,
                           (fr.bristle_stiffness, fr.bristle_damping, fr.coulomb, fr.stiction, fr.stribeck_velocity),
-                          sc.plant.backlash.wear_rate)
+                          sc.plant.backlash.wear_rate, (sc.plant.offset, 0.0))
     else:
-        passive.configure(m, dof("reducer"), dof("slack"), (fr.stiction, fr.stribeck), None, sc.plant.backlash.wear_rate)
+        passive.configure(m, dof("reducer"), dof("slack"), (fr.stiction, fr.stribeck), None, sc.plant.backlash.wear_rate,
+                          (fr.coulomb_bias + sc.plant.offset, fr.viscous_bias))
     motor_ids = tuple(m.actuator(f"motor_{i}").id for i in range(1, sc.plant.motors.count + 1))
     probe = {"friction_probe": "probe_velocity", "backlash_probe": "probe_position",
              "motor_probe": "probe_velocity"}.get(variant)

@@ -70,7 +70,7 @@ import numpy as np
 from ..errors import NativeBuildError
 
 __all__ = ["install", "verify", "CallbackConflict", "configure", "library_path", "NativeBuildError", "USERDATA", "NUSERDATA",
-           "NUMERIC_STRIBECK", "NUMERIC_RECORD", "NUMERIC_LUGRE", "NUMERIC_WEAR", "SENSOR_NAME",
+           "NUMERIC_STRIBECK", "NUMERIC_RECORD", "NUMERIC_LUGRE", "NUMERIC_WEAR", "NUMERIC_BIAS", "SENSOR_NAME",
            "LUGRE_ACTUATOR", "LugreParams", "add_lugre_state", "wear_completed"]
 
 #: numeric [dof, alpha1 (N*m), beta (s/rad)]: the Stribeck term acts on that dof (dof -1: off)
@@ -80,6 +80,9 @@ NUMERIC_RECORD = "actuator_bench_record"
 #: numeric [dof, actuator id, sigma0 (N*m/rad), sigma1 (N*m*s/rad), alpha0, alpha1 (N*m), omega_s (rad/s)]:
 #: the LuGre bristle force on that dof, z the activation of that actuator (dof -1: off)
 NUMERIC_LUGRE = "actuator_bench_lugre"
+#: numeric [dof, bias (N*m), viscous bias (N*m*s/rad)]: qfrc_passive -= bias + viscous_bias*|w| (the asymmetric part of the
+#: friction and a constant offset; dof -1: off)
+NUMERIC_BIAS = "actuator_bench_bias"
 #: numeric [reducer dof, slack dof, k_w (rad/(N*m*rad))]: the wear integral (k_w = 0: off)
 NUMERIC_WEAR = "actuator_bench_wear"
 #: the user sensor that makes MuJoCo call the sensor callback at the acceleration stage
@@ -220,6 +223,7 @@ def add_to_spec(spec: mujoco.MjSpec) -> None:
     spec.add_numeric(name=NUMERIC_RECORD, data=[-1.0, -1.0])
     spec.add_numeric(name=NUMERIC_LUGRE, data=[-1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     spec.add_numeric(name=NUMERIC_WEAR, data=[-1.0, -1.0, 0.0])
+    spec.add_numeric(name=NUMERIC_BIAS, data=[-1.0, 0.0, 0.0])
     spec.nuserdata = max(spec.nuserdata, NUSERDATA)
     spec.add_sensor(name=SENSOR_NAME, type=mujoco.mjtSensor.mjSENS_USER, dim=1,
                     needstage=mujoco.mjtStage.mjSTAGE_ACC, datatype=mujoco.mjtDataType.mjDATATYPE_REAL)
@@ -256,13 +260,18 @@ def add_lugre_state(spec: mujoco.MjSpec, joint: str) -> None:
 
 
 def configure(model: mujoco.MjModel, dof_reducer: int, dof_slack: int, stribeck: tuple[float, float] | None,
-              lugre: LugreParams | None = None, wear_rate: float = 0.0) -> None:
+              lugre: LugreParams | None = None, wear_rate: float = 0.0,
+              bias: tuple[float, float] = (0.0, 0.0)) -> None:
     """Write the callbacks' parameters and dofs into a compiled model.
 
     ``stribeck`` = (alpha1 [N*m], beta [s/rad]) of eq (2)'s Stribeck term, or None (off);
     ``lugre`` = :data:`LugreParams` (the state-holding actuator :data:`LUGRE_ACTUATOR` must exist),
-    or None (off); ``wear_rate`` = k_w [rad/(N*m*rad)] of the wear integral (0: off).
+    or None (off); ``wear_rate`` = k_w [rad/(N*m*rad)] of the wear integral (0: off); ``bias`` =
+    (constant force [N*m], viscous bias [N*m*s/rad]) subtracted on the reducer dof as
+    ``bias[0] + bias[1]*|w|`` ((0, 0): off, the numeric's dof -1). ``dof_slack`` -1: no play.
     """
+    bn = model.numeric(NUMERIC_BIAS)
+    bn.data[:] = [float(dof_reducer), *map(float, bias)] if bias != (0.0, 0.0) else [-1.0, 0.0, 0.0]
     s = model.numeric(NUMERIC_STRIBECK)
     s.data[:] = [float(dof_reducer), *stribeck] if stribeck is not None else [-1.0, 0.0, 0.0]
     r = model.numeric(NUMERIC_RECORD)

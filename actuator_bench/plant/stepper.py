@@ -33,7 +33,8 @@ the edge lags the wear by at most one period's growth, k_w*|C|*|w|*T (docs/plant
 Sign conventions (output shaft):
   ``friction_true`` = F of eq (1)/(2): the friction torque the physics applied, positive when it
       opposes positive motion (sum of the frictionloss constraint force, the joint damper and the
-      Stribeck term, negated);
+      Stribeck term and the asymmetric part of the friction, negated; ``plant.offset`` is not friction
+      and is left out);
   ``torque_transmitted`` = C of eq (3): minus the backlash limit force on the slack joint, so that
       outside the dead zone C = K*(dtheta - j0*sign(dtheta)) and -C accelerates the load.
 
@@ -178,7 +179,9 @@ class Plant:
         self.ir = built.dof_reducer
         self.isl = built.dof_slack
         self.qr = int(self.m.jnt_qposadr[self.m.joint("reducer").id])
-        self.qs = int(self.m.jnt_qposadr[self.m.joint("slack").id])
+        self.qs = int(self.m.jnt_qposadr[self.m.joint("slack").id]) if self.isl >= 0 else -1   # -1: no play
+        #: plant.offset [N*m]: in the passive force the sensor callback records, not friction (friction_true leaves it out)
+        self.offset = sc.plant.offset
         ids = list(built.motor_ids)
         self._motor_slice = slice(min(ids), max(ids) + 1) if ids == list(range(min(ids), max(ids) + 1)) else None
         self._motor_ids = np.array(ids, dtype=int)
@@ -250,6 +253,11 @@ class Plant:
         def read() -> tuple[float, float, float, float]:
             return qpos_item(qr), qvel_item(ir), qpos_item(qs), qvel_item(isl)
 
+        if isl < 0:   # no play: the load moves with the reducer
+            def read() -> tuple[float, float, float, float]:
+                return qpos_item(qr), qvel_item(ir), 0.0, 0.0
+        offset = self.offset
+
         def warned() -> bool:
             return warn_bytes() != clean
 
@@ -263,7 +271,7 @@ class Plant:
                 fill(u_output / divisor)
                 ud[0] = 1.0      # the sensor callback records the first substep's forces into userdata
                 mj_step(m, d, substeps)
-                return ud_item(4), applied_friction(ud_item(1), ud_item(2)), -ud_item(3)
+                return ud_item(4), applied_friction(ud_item(1), ud_item(2)) - offset, -ud_item(3)
         else:
             faults, advance, set_command, apply_fault = self.faults, self.advance, self.set_command, self.apply_fault
             counter = [0]
@@ -418,7 +426,7 @@ class Plant:
             self.half_width = self._wear.half_width(passive.wear_completed(ud, self.d.time))
         ud[0] = 1.0
         mujoco.mj_step(self.m, self.d, self.substeps)
-        self.friction_true = applied_friction(ud.item(1), ud.item(2))
+        self.friction_true = applied_friction(ud.item(1), ud.item(2)) - self.offset
         self.torque_transmitted = -ud.item(3)
         self.u_applied = ud.item(4)
         if self._rec_drive and self._k < self._rows:
@@ -514,8 +522,11 @@ class BatchPlant:
         self.batch.set_models([b.model for b in builts])
         self.substeps = scs[0].sim.substeps
         self.qr = int(m0.jnt_qposadr[m0.joint("reducer").id])
-        self.qs = int(m0.jnt_qposadr[m0.joint("slack").id])
         self.ir, self.isl = builts[0].dof_reducer, builts[0].dof_slack
+        self.qs = int(m0.jnt_qposadr[m0.joint("slack").id]) if self.isl >= 0 else -1   # -1: no play
+        if any((x.dof_slack >= 0) != (self.isl >= 0) for x in builts):
+            raise ValueError("BatchPlant: the simulations of a batch all have play, or none has")
+        self.offset = np.array([sc.plant.offset for sc in scs])
         b = self.batch
         self._qpos, self._qvel, self._ctrl, self._ud = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("userdata")
         ids = list(builts[0].motor_ids)
@@ -545,6 +556,8 @@ class BatchPlant:
     def read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(theta_reducer, omega_reducer, delta_theta, delta_omega) of every simulation (copies)."""
         q, v = self._qpos, self._qvel
+        if self.isl < 0:
+            return q[:, self.qr].copy(), v[:, self.ir].copy(), np.zeros(self.nsim), np.zeros(self.nsim)
         return q[:, self.qr].copy(), v[:, self.ir].copy(), q[:, self.qs].copy(), v[:, self.isl].copy()
 
     def step(self, u_output: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -564,7 +577,7 @@ class BatchPlant:
             self.batch.step(nstep=self.substeps)
         else:
             self.batch.step(self._ids, nstep=self.substeps)
-        return ud[:, 4].copy(), applied_friction(ud[:, 1], ud[:, 2]), -ud[:, 3]
+        return ud[:, 4].copy(), applied_friction(ud[:, 1], ud[:, 2]) - self.offset, -ud[:, 3]
 
     def warned(self) -> bool:
         """Whether some simulation raised a MuJoCo warning since the last :meth:`on_warning`."""

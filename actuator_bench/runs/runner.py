@@ -409,7 +409,7 @@ class PreparedRun:
         metrics.update({
             "wall_time_s": wall,
             "realtime_factor": (steps * T) / wall if wall > 0 else float("inf"),
-            "backlash_stiffness_measured": self.built.backlash_stiffness_measured,
+            "backlash_stiffness_measured": self.built.backlash_stiffness_measured if self.built.dof_slack >= 0 else None,
         })
         if every > 1:
             metrics["record_every"] = every

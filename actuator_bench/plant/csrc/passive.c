@@ -14,6 +14,11 @@
  *       qfrc_passive[dof] -= sigma0*z + sigma1*zdot
  *     the laws actuator_bench.laws.lugre_g and lugre_bristle_force (alpha2*w is the joint damper).
  *     Numeric "actuator_bench_lugre" = [dof, id, sigma0, sigma1, alpha0, alpha1, ws].
+ *   - a constant force and the asymmetric part of the friction, w = qvel[dof]:
+ *       qfrc_passive[dof] -= bias + viscous_bias*|w|
+ *     bias = (Fc+ - Fc-)/2 + offset [N*m], viscous_bias = (Fv+ - Fv-)/2 [N*m*s/rad]: with the
+ *     symmetric means as frictionloss and damping, the friction is Fc+ + Fv+*w for w > 0 and
+ *     -Fc- + Fv-*w for w < 0. Numeric "actuator_bench_bias" = [dof, bias, viscous_bias] (dof -1: off).
  *
  * ab_act_dyn (mjcb_act_dyn): the bristle state z is the activation of actuator `id` of the LuGre
  *   numeric (dyntype user, gain and bias 0: it holds the state and applies no force), so z is
@@ -37,7 +42,7 @@
  *       userdata[8 + j] = actuator_force[j]      (each actuator, j < nout, as nuserdata allows;
  *                                                 slots 5..7 are the wear integral's)
  *     Models opt in with the numeric "actuator_bench_record" = [reducer dof, slack dof] and
- *     nuserdata >= 5.
+ *     nuserdata >= 5; slack dof -1: a model without play (userdata[3] = 0).
  *   - gear wear (Archard): with the numeric "actuator_bench_wear" = [reducer dof, slack dof, k_w]
  *     and nuserdata >= 8, the half-width growth since the reset [rad], one left rectangle per
  *     physics step (actuator_bench.laws.archard_wear_rate):
@@ -97,6 +102,14 @@ void ab_passive(const mjModel* m, mjData* d) {
     if (dof >= 0 && dof < m->nv) {
       mjtNum w = d->qvel[dof];
       d->qfrc_passive[dof] += copysign(p[1] * (1.0 - exp(-p[2] * fabs(w))), w);
+    }
+  }
+  int b = find_numeric(m, "actuator_bench_bias", 3);
+  if (b >= 0) {
+    const mjtNum* p = m->numeric_data + m->numeric_adr[b];
+    int bdof = (int)p[0];
+    if (bdof >= 0 && bdof < m->nv) {
+      d->qfrc_passive[bdof] -= p[1] + p[2] * fabs(d->qvel[bdof]);
     }
   }
   int dof, id;
@@ -160,13 +173,13 @@ void ab_sensor(const mjModel* m, mjData* d, int stage) {
   }
   const mjtNum* p = m->numeric_data + m->numeric_adr[i];
   int r = (int)p[0], s = (int)p[1];
-  if (r < 0 || r >= m->nv || s < 0 || s >= m->nv) {
+  if (r < 0 || r >= m->nv || s < -1 || s >= m->nv) {
     return;
   }
   d->userdata[0] = 0;
   d->userdata[1] = d->qfrc_constraint[r];
   d->userdata[2] = d->qfrc_passive[r];
-  d->userdata[3] = d->qfrc_constraint[s];
+  d->userdata[3] = s >= 0 ? d->qfrc_constraint[s] : 0;
   d->userdata[4] = d->qfrc_actuator[r];
   for (int j = 0; j < m->nout && AB_FORCES + j < m->nuserdata; j++) {
     d->userdata[AB_FORCES + j] = d->actuator_force[j];
