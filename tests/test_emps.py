@@ -233,3 +233,149 @@ def test_symmetric_friction_has_no_bias_term():
         m = build_model(sc).model
         assert list(m.numeric(native.NUMERIC_BIAS).data) == [-1.0, 0.0, 0.0]
         assert m.dof_frictionloss[0] == sc.plant.friction.breakaway and m.dof_damping[0] == sc.plant.friction.viscous
+
+
+# ---- pulses: volts after the saturation
+
+
+def test_pulses_act_after_the_drive_saturation_as_volts_times_the_gain():
+    from actuator_bench.plant.builder import build_model
+    from actuator_bench.studies.replay import PulsedPlant
+
+    sc = load_scenario("emps", ["plant.offset=0.0", "plant.friction.coulomb=0.0"])
+    g = 35.15065188
+    plant = PulsedPlant(build_model(sc), sc, np.full(20000, 5.0 * g))    # 5 V pulses
+    (u, _, _), (_, v, _, _) = _hold(plant, 1.0e4, 20000)                 # a command far beyond the drive's limit
+    assert u == pytest.approx(10.0 * g, rel=1e-12)                       # the drive saturates at 10 V x g_tau
+    assert v == pytest.approx((10.0 * g + 5.0 * g) / 203.5034, rel=1e-6)  # the pulse adds on top of it
+
+
+def _synthetic_recording(path: Path, pulses: np.ndarray | None, n: int = 6000) -> dict[str, np.ndarray]:
+    """A recording of the emps scenario's truth in the EMPS loop, simulated exactly (studies.synthetic)."""
+    from scipy import io as sio
+
+    from actuator_bench.studies.synthetic import simulate_axis
+
+    qg = sio.loadmat(str(EMPS_MAT))["qg"].ravel()[:n]
+    sim = simulate_axis(qg, 1e-3, inertia=95.1089, viscous=203.5034, coulomb=20.3935, offset=-3.1648, kp=160.18,
+                        kv=243.45, gain=35.15065188, delay=1, quantum=5e-8, pulses=pulses)
+    arrays = dict(time=sim["time"], position=sim["position"], command=sim["command"], reference=qg,
+                  command_gain=35.15065188, kp=160.18, kv=243.45, units="m")
+    if pulses is not None:
+        arrays["pulses"] = pulses
+    np.savez(path, **arrays)
+    return sim
+
+
+def test_replay_applies_a_recordings_pulses_in_volts(tmp_path):
+    from actuator_bench.studies.replay import replay
+
+    n = 6000
+    pulses = np.zeros(n)
+    for start in range(500, n, 1500):        # square pulses of 5 V, 0.2 s long (the validation set's kind)
+        pulses[start:start + 200] = 5.0
+    _synthetic_recording(tmp_path / "pulsed.npz", pulses, n)
+    doc = replay("emps", tmp_path / "pulsed.npz", tmp_path / "with")
+    e = doc["relative_error_percent"]
+    assert doc["pulses"]["samples_nonzero"] == int(np.count_nonzero(pulses)) and doc["status"] == "ok"
+    # the bench (MuJoCo, 0.5 ms steps) against the exact simulation of the same loop and pulses
+    assert e["position"] < 0.005 and e["force"] < 3.0
+    # the same recording without its pulses: the 176 N pushes are missing from the replay
+    rec = dict(np.load(tmp_path / "pulsed.npz"))
+    del rec["pulses"]
+    np.savez(tmp_path / "stripped.npz", **rec)
+    e0 = replay("emps", tmp_path / "stripped.npz", tmp_path / "without")["relative_error_percent"]
+    assert e0["position"] > 10 * e["position"] and e0["force"] > 3 * e["force"]
+    # read as newtons (volts / g_tau) they would be 35 times too weak: nearly as wrong as none
+    rec["pulses"] = pulses / 35.15065188
+    np.savez(tmp_path / "newtons.npz", **rec)
+    e1 = replay("emps", tmp_path / "newtons.npz", tmp_path / "newtons")["relative_error_percent"]
+    assert e1["position"] > 5 * e["position"]
+
+
+# ---- replay
+
+
+def test_replay_of_emps_meets_the_acceptance(tmp_path, cli_in_process):
+    """Issue 19: replay emps --data DATA_EMPS.mat: position error <= 0.02 %, force error <= 7.5 %."""
+    import json
+
+    r = cli_in_process("replay", "emps", "--data", EMPS_MAT, "--out", tmp_path / "r", "-q")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "r" / "replay.json").read_text())
+    e = doc["relative_error_percent"]
+    assert set(e) == {"position", "velocity", "acceleration", "force"}
+    assert e["position"] <= 0.02 and e["force"] <= 7.5
+    assert doc["samples_compared"] == 24841 and doc["gains"]["kp"] == {"value": 160.18, "from": "recording"}
+    # the errors recomputed from the written traces, by the benchmark's definition
+    t = np.loadtxt(tmp_path / "r" / "traces.csv", delimiter=",", skiprows=1)
+    header = (tmp_path / "r" / "traces.csv").read_text().splitlines()[0].split(",")
+    col = {h: t[:, i] for i, h in enumerate(header)}
+    for k in e:
+        m, s = col[f"{k}_measured"], col[f"{k}_simulated"]
+        assert 100 * np.linalg.norm(m - s) / np.linalg.norm(m) == pytest.approx(e[k], rel=1e-6)
+    from scipy import io as sio
+
+    d = sio.loadmat(str(EMPS_MAT))
+    assert np.max(np.abs(col["position_measured"] - d["qm"].ravel())) < 1e-12
+    assert np.max(np.abs(col["force_measured"] - d["gtau"][0, 0] * d["vir"].ravel())) < 1e-7
+    assert sorted(p.name for p in (tmp_path / "r").iterdir()) == sorted(
+        ["replay.json", "traces.csv", "reference.csv", "scenario.yaml", "replay.png"])
+
+
+@pytest.mark.parametrize("change, needle", [
+    (lambda d: d.pop("reference"), "no reference"),
+    (lambda d: d.pop("command"), "command"),
+    (lambda d: d.update(position=d["position"][:-5]), "1995 samples"),
+    (lambda d: d["position"].__setitem__(100, np.nan), "NaN"),
+    (lambda d: d["time"].__setitem__(100, d["time"][98]), "increasing"),
+])
+def test_replay_refuses_a_bad_recording_in_one_line_writing_nothing(tmp_path, cli_in_process, change, needle):
+    t = np.arange(2000) * 1e-3
+    d = dict(time=t, position=1e-3 * np.sin(t), command=np.sin(t), reference=1e-3 * np.sin(t), command_gain=35.0,
+             units="m")
+    change(d)
+    np.savez(tmp_path / "bad.npz", **d)
+    r = cli_in_process("replay", "emps", "--data", tmp_path / "bad.npz", "--out", tmp_path / "out", "-q")
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and needle.lower() in lines[0].lower(), r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_replay_refuses_another_controller_and_another_period(tmp_path, cli_in_process):
+    r = cli_in_process("replay", "paper_simulation", "--data", EMPS_MAT, "--out", tmp_path / "o", "-q")
+    assert r.returncode == 2 and "controller.kind" in r.stderr and "emps" in r.stderr
+    r = cli_in_process("replay", "emps", "--set", "sim.control_period=0.002", "--set", "sim.timestep=0.001",
+                       "--data", EMPS_MAT, "--out", tmp_path / "o", "-q")
+    assert r.returncode == 2 and "sim.control_period" in r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+# ---- the loop closed: identify --data on the emps scenario's own recording
+
+
+def test_identify_data_on_the_emps_scenarios_simulated_recording_recovers_its_parameters(tmp_path, cli_in_process):
+    """The bench's emps axis (MuJoCo, true sticking, delay 1) recorded as the rig is, then identified: idim_lag
+    (the estimator for a delayed drive) recovers M, Fv, Fc within 0.5 % and the offset within 1 % of the
+    scenario's plant; Fv and the offset lie inside their ci95. (M and Fc do not: on a noise-free recording their
+    intervals are +-0.02 % and +-0.2 %, narrower than the method's own bias there, +0.19 % and +0.23 %: docs/emps.md.)"""
+    import json
+
+    from actuator_bench.studies.replay import write_recording
+
+    res = run_scenario(load_scenario("emps"))
+    write_recording(res, tmp_path / "sim.npz")
+    r = cli_in_process("identify", "--data", tmp_path / "sim.npz", "--out", tmp_path / "id", "--estimator", "idim_lag",
+                       "-q")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "id" / "identified.json").read_text())
+    truth = {"inertia": 95.1089, "viscous": 203.5034, "coulomb": 20.3935, "offset": -3.1648}
+    for k, v in truth.items():
+        assert doc[k]["value"] == pytest.approx(v, rel=0.01 if k == "offset" else 0.005), k
+    for k in ("viscous", "offset"):
+        lo, hi = doc[k]["ci95"]
+        assert lo <= truth[k] <= hi, k
+    # the benchmark's IDIM-LS on the same recording: the one-sample delay biases Fv low and Fc high
+    ls = doc["estimators"]["idim_ls"]["symmetric"]["parameters"]
+    assert ls["viscous"]["value"] < 0.97 * truth["viscous"] and ls["coulomb"]["value"] > 1.02 * truth["coulomb"]

@@ -53,7 +53,7 @@ from .idim import IdimChain, central_difference, matlab_filtfilt
 from .recording import Recording, load_recording
 
 __all__ = ["REPLAY_OUTPUTS", "PULSE_INPUT", "PulsedPlant", "relative_error_percent", "measured_motion", "replay",
-           "replay_scenario", "summary_lines"]
+           "replay_scenario", "summary_lines", "write_recording"]
 
 #: what :func:`replay` writes into its directory (an earlier replay's are replaced, other files left alone)
 REPLAY_OUTPUTS = ("replay.json", "traces.csv", "reference.csv", "scenario.yaml", "replay.png")
@@ -161,18 +161,24 @@ def _model_overrides(path: str, sc: Scenario) -> tuple[list[str], dict[str, Any]
                           "offset": f"the scenario's plant.offset = {sc.plant.offset:g} (nominal.yaml has no offset)"}
 
 
-def replay_scenario(scenario: str | Path, rec: Recording, reference_file: Path, overrides: Sequence[str] = (),
-                    nominal: str | None = None) -> tuple[Scenario, dict[str, Any]]:
-    """The scenario of a replay of ``rec`` (its reference in ``reference_file``, which must exist when this is
-    called) and what was taken from where."""
-    base = load_scenario(scenario, list(overrides))
+def _checked(base: Scenario, rec: Recording) -> Scenario:
+    """Refuse a scenario whose loop is not the recording's: another controller kind, another sample period."""
     if base.controller.kind != EMPS_KIND.name:
         raise ScenarioError("controller.kind", base.controller.kind, f"{EMPS_KIND.name} (replay runs the recording's "
                             "closed loop: its law, with its gains)")
     T = base.sim.control_period
     if not abs(rec.sample_period - T) <= PERIOD_TOLERANCE * T:
-        raise _refuse(rec.path, f"is sampled every {rec.sample_period:.9g} s",
-                      f"the scenario's sim.control_period {T:g} s (within {PERIOD_TOLERANCE:g} relative)")
+        raise ScenarioError("sim.control_period", T, f"the recording's sample period {rec.sample_period:.9g} s (within "
+                            f"{PERIOD_TOLERANCE:g} relative; {rec.path})")
+    return base
+
+
+def replay_scenario(scenario: str | Path, rec: Recording, reference_file: Path, overrides: Sequence[str] = (),
+                    nominal: str | None = None) -> tuple[Scenario, dict[str, Any]]:
+    """The scenario of a replay of ``rec`` (its reference in ``reference_file``, which must exist when this is
+    called) and what was taken from where."""
+    base = _checked(load_scenario(scenario, list(overrides)), rec)
+    T = base.sim.control_period
     sets = [f"sim.duration={rec.samples * T!r}", "reference.kind=table", f"reference.file={reference_file}"]
     gains: dict[str, Any] = {}
     g = base.controller.section(EMPSGains)
@@ -243,10 +249,7 @@ def replay(scenario: str | Path, data: str | Path, out_dir: str | Path, *, nomin
     out = Path(out_dir)
     start = float(rec.position[0])
     ref_path = (out / "reference.csv").resolve()
-    base = load_scenario(scenario, list(overrides))   # refusals of the scenario and --set, before anything is written
-    if base.controller.kind != EMPS_KIND.name:
-        raise ScenarioError("controller.kind", base.controller.kind, f"{EMPS_KIND.name} (replay runs the recording's "
-                            "closed loop: its law, with its gains)")
+    base = _checked(load_scenario(scenario, list(overrides)), rec)   # refusals before anything is written
     if nominal is not None:
         _model_overrides(nominal, base)
     out.mkdir(parents=True, exist_ok=True)
@@ -329,6 +332,24 @@ def replay(scenario: str | Path, data: str | Path, out_dir: str | Path, *, nomin
     _figure(out / "replay.png", np.asarray(tr["time"])[:n], series, units, errors)
     atomic_write_text(out / "replay.json", json.dumps(_finite(doc), indent=2) + "\n")
     return doc
+
+
+def write_recording(res: Any, path: str | Path, units: str = "m") -> Path:
+    """Write a run of an ``emps``-kind scenario as a recording (``.npz``, :mod:`.recording`'s layout) [returns the path].
+
+    ``time`` [s], ``position`` = the motor encoder's reading over the gear ratio (quantised, what the
+    controller read), ``command`` = the controller's nu [V] at each sample, ``reference``,
+    ``command_gain`` = ``controller.emps.drive_gain``, ``kp``, ``kv``; ``units`` the axis's (``m`` for the
+    unit-radius prismatic reading of the emps scenario).
+    """
+    sc = res.scenario
+    g = sc.controller.section(EMPSGains)
+    tr = res.traces
+    p = Path(path)
+    np.savez(p, time=np.asarray(tr["time"]), position=np.asarray(tr["theta_motor_meas"]) / sc.plant.gear_ratio,
+             command=np.asarray(tr["emps_command"]), reference=np.asarray(tr["theta_ref"]), command_gain=g.drive_gain,
+             kp=g.kp, kv=g.kv, units=units)
+    return p
 
 
 def _finite(x: Any) -> Any:
