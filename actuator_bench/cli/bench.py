@@ -7,6 +7,7 @@ import argparse
 import json
 from typing import Any
 
+from ..control.kinds.eq42 import PAPER_SMOOTH_KIND
 from . import options
 from .exits import EXIT_OK
 
@@ -20,7 +21,7 @@ def register(sub: Any) -> None:
     sp.add_argument("--repeat", type=int, default=5, help="repeats, each a timed run and its bare replay (at least 1)")
     sp.add_argument("--kind", default=None, help="controller.kind (default: the scenario's)")
     sp.add_argument("--sweep-n", type=int, default=64, help="variants of the sweep benchmark (0: skip)")
-    sp.add_argument("--sweep-kind", default="paper_smooth", help="controller.kind of the sweep variants")
+    sp.add_argument("--sweep-kind", default=PAPER_SMOOTH_KIND.name, help="controller.kind of the sweep variants")
     sp.add_argument("--sweep-duration", type=float, default=5.0, help="simulated seconds per sweep variant")
     options.set_option(sp, "scenario override of the run and sweep benchmarks (repeatable), e.g. plant.motors.drive=voltage")
 
