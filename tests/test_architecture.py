@@ -91,8 +91,9 @@ def test_no_import_cycle_in_the_package() -> None:
 
 #: rooms that must not reach the physics or the run machinery (the controller side, the schema)
 NO_PHYSICS = ("actuator_bench.control.laws", "actuator_bench.control.ops", "actuator_bench.control.observers",
-              "actuator_bench.control.controllers", "actuator_bench.control.sensors", "actuator_bench.config.scenario",
-              "actuator_bench.errors")
+              "actuator_bench.control.base", "actuator_bench.control.registry", "actuator_bench.control.sensors",
+              "actuator_bench.config.scenario", "actuator_bench.errors",
+              *(f"actuator_bench.control.kinds.{p.stem}" for p in sorted((ROOT / "control" / "kinds").glob("[!_]*.py"))))
 PHYSICS = {"actuator_bench.plant.builder", "actuator_bench.plant.stepper", "actuator_bench.plant.native",
            "actuator_bench.plant.mjlog", "actuator_bench.runs.runner", "actuator_bench.runs.batch",
            "actuator_bench.studies.probes"}
@@ -107,9 +108,9 @@ def test_the_controller_side_and_the_schema_never_import_the_physics(room: str) 
 
 
 def test_the_rooms_import_one_way() -> None:
-    # scenario -> controllers -> runner -> api -> env -> cli: never imported backwards
+    # registry -> scenario -> runner -> api -> env -> cli: never imported backwards (control below config)
     g = import_graph()
-    chain = ["config.scenario", "control.controllers", "runs.runner", "api", "env", "cli.app"]
+    chain = ["control.registry", "config.scenario", "runs.runner", "api", "env", "cli.app"]
     for i, low in enumerate(chain):
         above = {f"actuator_bench.{m}" for m in chain[i + 1:]}
         assert not (reach(g, f"actuator_bench.{low}") & above), (low, sorted(reach(g, f"actuator_bench.{low}") & above))

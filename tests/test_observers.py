@@ -90,7 +90,8 @@ def test_observers_module_imports_no_mujoco() -> None:
 
     import actuator_bench.control.observers as ob
     import actuator_bench.judge.analysis as an
-    for mod in (ob, an, laws):
+    from actuator_bench.judge.analysis import describing, eq47, loops, model, report
+    for mod in (ob, an, model, loops, describing, report, eq47, laws):
         tree = ast.parse(inspect.getsource(mod))
         names = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))
                  for a in n.names} | {(n.module or "").split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
