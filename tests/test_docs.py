@@ -214,7 +214,7 @@ def test_site_docstring_roles_become_links_only_to_what_the_reference_documents(
     ext = _script("docs_griffe")
     ids, names = ext.documented()
     assert {"actuator_bench.api.run", "actuator_bench.api.Result", "actuator_bench.control.sensors.Measurement",
-            "actuator_bench.control.controllers.ControllerContext", "actuator_bench.errors.ScenarioError"} <= ids
+            "actuator_bench.control.base.ControllerContext", "actuator_bench.errors.ScenarioError"} <= ids
     text = (":class:`~actuator_bench.api.Result`, :func:`run`, :mod:`actuator_bench.runs.compare`, "
             ":func:`actuator_bench.runs.compare.safe_labels`, :attr:`CompareResult.status`")
     assert ext.markdown_roles(text, ids, names) == ("[`Result`][actuator_bench.api.Result], [`run`][actuator_bench.api.run], "

@@ -95,7 +95,7 @@ def test_controller_side_modules_import_without_mujoco():
 
     code = ("import sys; sys.modules['mujoco'] = None\n"
             "import actuator_bench.control.laws, actuator_bench.control.sensors, actuator_bench.control.observers\n"
-            "import actuator_bench.control.controllers\n"
+            "import actuator_bench.control.registry, actuator_bench.control.base\n"
             "assert 'actuator_bench.plant.stepper' not in sys.modules and 'actuator_bench.plant.builder' not in sys.modules\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
