@@ -40,6 +40,7 @@ nav:
       - Sweeps: sweeps.md
       - "Identify, then compensate": identification.md
       - "Identification from a recording (EMPS)": identification_emps.md
+      - "The EMPS rig on the bench: replay": emps.md
       - Your controller (Python API, plug-ins, Gymnasium): api.md
       - Outputs, live traces and figures: outputs.md
       - Command line: cli.md

@@ -21,7 +21,8 @@ SIGNALS = {"pd": (), "pd_equiv": (), "pid": (), "coulomb_ff": ("friction_hat",),
            "paper": SIGNAL_NAMES, "paper_smooth": SIGNAL_NAMES, "paper_smooth_w": SIGNAL_NAMES,
            "lugre": ("friction_hat", "z_hat"), "friedland_park": ("friction_hat", "coulomb_hat"),
            "dob": ("disturbance_hat",), "backlash_inverse": ("gap_reference",),
-           "identification": ("reducer_reference", "reducer_velocity_reference")}
+           "identification": ("reducer_reference", "reducer_velocity_reference"),
+           "emps": ("emps_command", "emps_applied")}
 
 
 def test_registry_is_the_scenario_kinds_and_refuses_duplicates() -> None:

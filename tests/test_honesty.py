@@ -221,7 +221,10 @@ def _all_controller_keys() -> list[str]:
 #: an experiment kind's own keys, shortened so that each of its phases runs within the window (and the window)
 SHORT = {"identification": (["controller.identification.levels=2", "controller.identification.plateau_time=0.2",
                              "controller.identification.ramp_time=0.1", "controller.identification.gap_time=0.3",
-                             "controller.identification.gap_frequency=10"], 2.9)}
+                             "controller.identification.gap_frequency=10"], 2.9),
+         # (and the EMPS loop's gains in volts, sized to the paper's actuator so that its 5 V limit binds part of the time)
+         "emps": (["controller.emps.kp=10", "controller.emps.kv=20", "controller.emps.drive_gain=10",
+                   "controller.emps.limit=5"], 1.2)}
 
 
 @pytest.mark.parametrize("kind", CONTROLLER_KINDS)

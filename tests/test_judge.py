@@ -241,12 +241,14 @@ def test_sweep_summary_per_kind(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_compare_of_every_kind_reports_verdict_and_loop_margins(tmp_path) -> None:
-    from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS
+    from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS, REGISTRY
 
     p = _cli("compare", "paper_simulation", "--set", "sim.duration=0.3", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     doc = json.loads((tmp_path / "compare.json").read_text())
-    assert set(doc["variants"]) == set(CONTROLLER_KINDS) - set(EXPERIMENT_KINDS)   # the experiments are not compared
+    # the experiments are not compared (nor a kind bound to one rig: Kind.compared False, the emps loop)
+    assert set(doc["variants"]) == set(CONTROLLER_KINDS) - set(EXPERIMENT_KINDS) - {k for k in REGISTRY
+                                                                                   if not REGISTRY[k].compared}
     for name, m in doc["variants"].items():
         assert isinstance(m["acceptable"], bool) and isinstance(m["violations"], list), name
         assert {"rigid", "contact"} <= set(m["loop"]) and "stable" in m["loop"]["contact"], name
@@ -257,14 +259,15 @@ def test_compare_and_analyze_without_viscous_friction_exit_0_with_complete_json(
     # nominal viscous friction 0 is a valid model (the nominal rigid loop is then a double integrator, on
     # which python-control's stability_margins raises): compare simulated every variant, then crashed
     # before compare.json; analyze crashed for every PD-based kind
-    from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS
+    from actuator_bench.control.registry import CONTROLLER_KINDS, EXPERIMENT_KINDS, REGISTRY
     from actuator_bench.judge.analysis import MARGIN_KEYS
 
     p = _cli("compare", "paper_simulation", "--set", "sim.duration=0.2", "--set", "nominal.friction.viscous=0",
              "--out", str(tmp_path))
     assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
     doc = json.loads((tmp_path / "compare.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
-    assert set(doc["variants"]) == set(CONTROLLER_KINDS) - set(EXPERIMENT_KINDS)
+    assert set(doc["variants"]) == set(CONTROLLER_KINDS) - set(EXPERIMENT_KINDS) - {k for k in REGISTRY
+                                                                                   if not REGISTRY[k].compared}
     for name, m in doc["variants"].items():
         for loop in ("rigid", "contact"):
             lo = m["loop"][loop]

@@ -186,8 +186,8 @@ def test_a_registered_kind_runs_its_law(pi_kind: Kind) -> None:
 
 
 def test_a_registered_kind_is_compared_by_default_and_ranked(pi_kind: Kind) -> None:
-    assert parse_variants(None) == [*(k for k in registry.CONTROLLER_KINDS if k not in registry.EXPERIMENT_KINDS),
-                                    "pi_deadband"]
+    assert parse_variants(None) == [*(k for k in registry.CONTROLLER_KINDS if k not in registry.EXPERIMENT_KINDS
+                                      and registry.REGISTRY[k].compared), "pi_deadband"]
     sc = load_scenario("paper_simulation", SHORT)
     runs = compare(sc, ["pd", "pi_deadband"])
     assert list(runs) == ["pd", "pi_deadband"]
