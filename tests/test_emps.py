@@ -379,3 +379,40 @@ def test_identify_data_on_the_emps_scenarios_simulated_recording_recovers_its_pa
     # the benchmark's IDIM-LS on the same recording: the one-sample delay biases Fv low and Fc high
     ls = doc["estimators"]["idim_ls"]["symmetric"]["parameters"]
     assert ls["viscous"]["value"] < 0.97 * truth["viscous"] and ls["coulomb"]["value"] > 1.02 * truth["coulomb"]
+
+
+# ---- the other commands on a plant without play
+
+
+def test_friction_probe_measures_the_asymmetric_law_through_the_physics():
+    """A second method: the probe's velocity servo at constant velocities, both signs, against
+    F = Fc+ + Fv+*w (w > 0), -Fc- + Fv-*w (w < 0) written out here."""
+    from actuator_bench.studies.probes import probe_friction
+
+    sc = load_scenario("emps", ASYM)
+    pr = probe_friction(sc, points_per_decade=1, settle_time=0.5)
+    w = pr.omega
+    expected = np.where(w > 0, 20.5 + 166.7 * w, -20.0 + 240.4 * w)
+    assert np.any(w > 0) and np.any(w < 0)
+    assert np.max(np.abs(pr.torque_measured - expected)) < 1e-6 * 20.5
+
+
+def test_probes_refuse_an_offset_and_a_plant_without_play_in_one_line():
+    from actuator_bench.studies.probes import probe_backlash, probe_friction
+
+    with pytest.raises(ScenarioError, match="plant.offset"):
+        probe_friction(load_scenario("emps"))
+    with pytest.raises(ScenarioError, match="plant.backlash.enabled"):
+        probe_backlash(load_scenario("emps"))
+
+
+def test_analyze_of_a_plant_without_play_is_the_rigid_loop():
+    from actuator_bench.judge.analysis import mechanics, two_mass_of
+
+    sc = load_scenario("emps")
+    m = two_mass_of(sc)
+    assert m.rigid
+    for mode in ("contact", "free"):
+        ss = mechanics(m, mode)
+        assert ss.nstates == 2 and np.allclose(ss.A, [[0.0, 1.0], [0.0, -203.5034 / 95.1089]])
+    assert not two_mass_of(load_scenario("paper_simulation")).rigid

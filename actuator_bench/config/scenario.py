@@ -107,6 +107,7 @@ def _not_found(source: str | Path) -> ScenarioError:
 def read_scenario_source(source: str | Path) -> tuple[dict[str, Any], str]:
     """Raw YAML mapping of a built-in name or a file path, and where it came from.
 
+    A relative ``reference.file`` is made absolute, relative to the file's directory (:func:`resolve_files`).
     Refused, each as one :class:`ScenarioError`: a path that is not a regular file, a file larger
     than :data:`MAX_SCENARIO_BYTES`, binary or non-UTF-8 content (a ``traces.npz`` is named as
     such), YAML the loader refuses (:func:`yaml_load`), an empty document (no keys at all: only
@@ -155,7 +156,7 @@ def read_scenario_source(source: str | Path) -> tuple[dict[str, Any], str]:
     if not isinstance(raw, dict):
         raise ScenarioError("scenario", origin, f"a YAML mapping of scenario keys at the top level, not a {type(raw).__name__}")
     refuse_bad_text(raw, "")
-    return raw, origin
+    return resolve_files(raw, BUILTIN_DIR if origin.startswith("built-in:") else path.parent), origin
 
 
 def scenario_from_dict(raw: Mapping[str, Any], overrides: list[str] | tuple[str, ...] = (),
@@ -197,9 +198,8 @@ def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = (
 
     See :func:`scenario_from_dict` for the nominal defaults and the controller-key checks.
     """
-    raw, origin = read_scenario_source(source)
-    base = BUILTIN_DIR if origin.startswith("built-in:") else Path(origin).parent
-    return scenario_from_dict(resolve_files(raw, base), overrides, kinds)
+    raw, _ = read_scenario_source(source)
+    return scenario_from_dict(raw, overrides, kinds)
 
 
 def resolve_files(raw: dict[str, Any], base: Path) -> dict[str, Any]:

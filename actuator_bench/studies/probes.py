@@ -190,9 +190,18 @@ def _refuse_faults(sc: Scenario, probe: str) -> None:
                             "the intact plant; faults are simulated by run)")
 
 
+def _refuse_offset(sc: Scenario, probe: str) -> None:
+    """The probes measure the friction law alone: a plant with a constant ``plant.offset`` is refused (it would add to it)."""
+    if sc.plant.offset != 0.0:
+        raise ScenarioError("plant.offset", sc.plant.offset, f"0 for probe {probe} (the probe measures the friction law; "
+                            "the constant offset would add to every torque it measures): --set plant.offset=0")
+
+
 def _open_play(m: mujoco.MjModel, sc: Scenario) -> None:
     """Open the backlash of a probe model to +-max(j0, 1 rad), so that the load, at rest, stays inside
-    the play while the reducer moves below breakaway (the probe's own model only)."""
+    the play while the reducer moves below breakaway (the probe's own model only; nothing without play)."""
+    if not sc.plant.backlash.enabled:
+        return
     j0 = max(sc.plant.backlash.half_width, 1.0)
     m.jnt_range[m.joint("slack").id] = [-j0, j0]
 
@@ -210,9 +219,14 @@ def _hold(plant: Plant, torque_output: float, seconds: float) -> tuple[float, fl
 
 def steady_friction(f: FrictionConfig | LugreFrictionConfig, omega: Any) -> Any:
     """Friction at constant velocity ``omega`` [rad/s] of the plant's model [N*m]: eq (2), or the
-    LuGre steady state g(w)*sign(w) + alpha2*w."""
+    LuGre steady state g(w)*sign(w) + alpha2*w. Asymmetric Tustin friction (``coulomb_negative``,
+    ``viscous_negative``): eq (2) of the two directions' means plus (Fc+ - Fc-)/2 + (Fv+ - Fv-)/2*|w| (w != 0)."""
     if isinstance(f, LugreFrictionConfig):
         return lugre_steady_state(omega, f.coulomb, f.stiction, f.viscous, f.stribeck_velocity)
+    if f.asymmetric:
+        w = np.asarray(omega, dtype=float)
+        return (tustin_friction(w, f.coulomb_mean, f.stiction, f.viscous_mean, f.stribeck)
+                + np.where(w != 0.0, f.coulomb_bias + f.viscous_bias * np.abs(w), 0.0))
     return tustin_friction(omega, f.coulomb, f.stiction, f.viscous, f.stribeck)
 
 
@@ -246,6 +260,7 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
     """Measure eq (2) (or the LuGre steady state) through the physics (see module doc). Times [s].
     ``progress(done, total)``: the velocities measured of those planned, the breakaway ramp last."""
     _refuse_faults(sc, "friction")
+    _refuse_offset(sc, "friction")
     built = build_model(sc, "friction_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -261,7 +276,8 @@ def probe_friction(sc: Scenario, points_per_decade: int = 3, settle_time: float 
         _report(progress, i_ref, velocities.size + 1)
         mujoco.mj_resetData(m, d)
         d.qvel[plant.ir] = w_ref          # start at speed; the load rides along inside the play
-        d.qvel[plant.isl] = 0.0
+        if plant.isl >= 0:
+            d.qvel[plant.isl] = 0.0
         # servo torque kv*(ctrl - w): with the explicit integrators' low kv, the model's steady friction
         # at w_ref is fed forward so the shaft settles at w_ref (the measurement is still the total servo torque)
         d.ctrl[probe] = w_ref + ff_scale * float(steady_friction(f, w_ref))
@@ -400,6 +416,7 @@ def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | Non
     """The pre-sliding loop of the run model (see module doc): ``amplitude`` of the breakaway, legs of
     ``leg_time`` [s] (default :func:`presliding_leg_time`). ``progress(done, total)``: physics steps."""
     _refuse_faults(sc, "presliding")
+    _refuse_offset(sc, "presliding")
     built = build_model(sc, "run")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -431,7 +448,7 @@ def probe_presliding(sc: Scenario, amplitude: float = 0.8, leg_time: float | Non
         plant.set_command(float(torque[i]))
         plant.step_physics()
         disp[i + 1] = d.qpos[plant.qr] - q0
-        c_max = max(c_max, abs(float(d.qfrc_constraint[plant.isl])))
+        c_max = max(c_max, abs(float(d.qfrc_constraint[plant.isl])) if plant.isl >= 0 else 0.0)
     _report(progress, n, n)
     # residual: the descending branch (+A -> -A) where it crosses zero torque, against the final point
     i0, i1 = int(round(leg_time / dt)), int(round(3.0 * leg_time / dt))
@@ -456,6 +473,8 @@ def probe_backlash(sc: Scenario, points: int = 121, settle_time: float = 0.5, sp
     """Measure the dead-zone characteristic quasi-statically over +-span*j0 (see module doc).
     ``progress(done, total)``: the set points measured."""
     _refuse_faults(sc, "backlash")
+    if not sc.plant.backlash.enabled:
+        raise ScenarioError("plant.backlash.enabled", False, "true for probe backlash (the plant has no play to probe)")
     built = build_model(sc, "backlash_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -569,6 +588,7 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         raise ScenarioError("plant.motors.drive", mo.drive, "current or voltage for probe motor (the ideal torque "
                             "drive has no torque-speed line)")
     _refuse_faults(sc, "motor")
+    _refuse_offset(sc, "motor")
     built = build_model(sc, "motor_probe")
     plant = Plant(built, sc)
     m, d = plant.m, plant.d
@@ -610,7 +630,8 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
         mujoco.mj_resetData(m, d)
         m.opt.disableactuator = base_disable if on else base_disable | off_bit
         d.qvel[plant.ir] = w_ref
-        d.qvel[plant.isl] = 0.0
+        if plant.isl >= 0:
+            d.qvel[plant.isl] = 0.0
         expected = float(steady_friction(sc.plant.friction, w_ref)) - (float(line(w_ref)) if on else 0.0)
         d.ctrl[probe] = w_ref + ff_scale * expected
         d.ctrl[motors] = full if on else 0.0

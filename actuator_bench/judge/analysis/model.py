@@ -28,7 +28,8 @@ class TwoMass:
     ``j1`` reducer side [kg*m^2] (output gear + reflected rotors), ``j2`` load [kg*m^2],
     ``stiffness`` K [N*m/rad] and ``damping`` D [N*m*s/rad] of the backlash in contact,
     ``viscous`` alpha2 [N*m*s/rad] on the reducer side, ``half_width`` j0 [rad],
-    ``torque_limit`` [N*m] of the drive, ``coulomb`` and ``breakaway`` [N*m] (not in the linear model).
+    ``torque_limit`` [N*m] of the drive, ``coulomb`` and ``breakaway`` [N*m] (not in the linear model);
+    ``rigid``: the plant has no play (``plant.backlash.enabled`` false): one mass J1 + J2 in every mode.
     """
 
     j1: float
@@ -40,6 +41,7 @@ class TwoMass:
     torque_limit: float
     coulomb: float
     breakaway: float
+    rigid: bool = False
 
     @property
     def resonance(self) -> float:
@@ -58,12 +60,13 @@ def two_mass_of(sc: Scenario, which: str = "plant") -> TwoMass:
     if which == "plant":
         j1 = p.reducer_side_inertia
         return TwoMass(j1, p.load_inertia, p.backlash.stiffness, p.backlash.damping, p.friction.viscous,
-                       p.backlash.half_width, p.torque_limit_output, p.friction.coulomb, p.friction.breakaway)
+                       p.backlash.half_width, p.torque_limit_output, p.friction.coulomb, p.friction.breakaway,
+                       not p.backlash.enabled)
     if which == "nominal":
         n = sc.nominal
         return TwoMass(n.reducer_side_inertia(p.gear_ratio, p.motors.count), n.load_inertia, n.backlash.stiffness, 0.0,
                        n.friction.viscous, n.backlash.half_width, p.torque_limit_output, n.friction.coulomb,
-                       n.friction.breakaway)
+                       n.friction.breakaway, not p.backlash.enabled)
     raise ValueError(f"which: expected plant or nominal, got {which!r}")
 
 
@@ -73,9 +76,10 @@ def mechanics(m: TwoMass, mode: str = "contact") -> control.StateSpace:
     ``mode``: ``"contact"`` (spring K and damper D in the loop), ``"free"`` (in the play: no
     coupling) or ``"rigid"`` (one mass J1 + J2, state (theta, omega), theta1 = theta2 = theta).
     Inputs (u, C_ext): the drive torque and an external transmitted torque (+C_ext on the reducer,
-    -C_ext on the load, as the backlash's C). Outputs (theta2, dtheta, theta1).
+    -C_ext on the load, as the backlash's C). Outputs (theta2, dtheta, theta1). A plant without play
+    (``m.rigid``) is the rigid one in every mode.
     """
-    if mode == "rigid":
+    if mode == "rigid" or (m.rigid and mode in ("contact", "free")):
         j = m.j1 + m.j2
         A = [[0.0, 1.0], [0.0, -m.viscous / j]]
         B = [[0.0, 0.0], [1.0 / j, 0.0]]
