@@ -243,11 +243,15 @@ def test_an_interrupted_sweep_keeps_the_partial_metrics_and_counts_them_apart():
 def test_sweep_on_dask_stops_and_marks_the_chunks_not_finished(tmp_path):
     distributed = pytest.importorskip("distributed")
     out = tmp_path / "sw"
+    out.mkdir()
+    (out / "sweep.csv").write_text("an earlier sweep's\n")   # so that the sweep says when it starts (stdout)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", processes=True,
                                   dashboard_address=None) as cluster:
         p = start("sweep", "paper_simulation", "--grid", "controller.kp=5,10", "--set", "sim.duration=600",
                   "--executor", "dask", "--scheduler", cluster.scheduler_address, "--chunk", "1", "--out", str(out))
-        time.sleep(3.0)
+        # every check passed and the sweep submits now (a fixed sleep from the start failed on a loaded machine)
+        assert "replacing the earlier outputs" in p.stdout.readline()
+        time.sleep(1.0)
         assert p.poll() is None
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
@@ -357,10 +361,13 @@ def test_the_distribution_plot_of_a_sweep_with_no_finished_draw_warns_nothing(tm
 def test_a_sweep_stops_while_it_connects_to_a_dask_scheduler(tmp_path):
     pytest.importorskip("distributed")
     out = tmp_path / "sw"
+    out.mkdir()
+    (out / "sweep.csv").write_text("an earlier sweep's\n")   # so that the sweep says when it starts (stdout)
     # nothing listens on port 1: the client retries until its 10 s timeout (then exit 2)
     p = start("sweep", "paper_simulation", "--grid", "controller.kp=5,10", "--executor", "dask",
               "--scheduler", "tcp://127.0.0.1:1", "--out", str(out))
-    time.sleep(2.0)
+    assert "replacing the earlier outputs" in p.stdout.readline()   # checks passed: it connects now
+    time.sleep(1.0)
     assert p.poll() is None
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
