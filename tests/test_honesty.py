@@ -120,8 +120,11 @@ def test_written_scenario_with_the_same_set_means_the_same(tmp_path) -> None:
     again = load_scenario(p, ov)
     assert again == sc
     a, b = run_scenario(sc).metrics, run_scenario(again).metrics
-    assert {k: v for k, v in a.items() if "wall" not in k and "realtime" not in k} == \
-        {k: v for k, v in b.items() if "wall" not in k and "realtime" not in k}
+    # NaN (a metric not judged on this 0.4 s window, null in metrics.json) counts as the same as NaN
+    def same(v):
+        return "nan" if isinstance(v, float) and v != v else v
+    assert {k: same(v) for k, v in a.items() if "wall" not in k and "realtime" not in k} == \
+        {k: same(v) for k, v in b.items() if "wall" not in k and "realtime" not in k}
 
 
 def test_the_context_carries_no_plant_model_value() -> None:

@@ -200,7 +200,8 @@ def test_a_compare_cut_short_lists_the_partial_variant_but_ranks_only_the_finish
     assert doc["ranking"] == ["pd"] and doc["variants"]["paper_smooth"]["status"] == "interrupted"
     assert doc["variants"]["paper_smooth"]["rms_error"] == cut["rms_error"]
     lines = format_table(res).splitlines()
-    assert lines[2].split()[:2] == ["1", "pd"] and lines[2].endswith("ok")
+    # the verdict's name says what it is; 3 s is shorter than the sine's period, so growth is not judged
+    assert lines[2].split()[:2] == ["1", "pd"] and lines[2].endswith("physically acceptable (error growth not judged)")
     assert lines[3].split()[:2] == ["-", "paper_smooth"]
     assert lines[3].endswith("interrupted at t=1.025 s of 3 s, not ranked"), lines[3]
 
