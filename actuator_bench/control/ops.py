@@ -189,6 +189,11 @@ class Batchable:
     ``_STRUCT``
         construction-time structural options (strings, bools choosing a code path): equal in every
         instance that is stacked, kept as they are.
+    ``_STACK_BASE``
+        True on a class whose subclasses differ from it only in how they are built (class attributes
+        read at construction; no slot, no method of the law): instances of different such subclasses
+        stack together as that class (the kinds ``paper``, ``paper_smooth``, ``paper_smooth_w`` are one
+        eq (42) law).
     everything else
         a number (float or int: a parameter or a state, becomes a float64 array of shape (nsim,))
         or another :class:`Batchable` (stacked recursively).
@@ -196,6 +201,15 @@ class Batchable:
 
     __slots__ = ("op",)
     _STRUCT: tuple[str, ...] = ()
+    _STACK_BASE: bool = False
+
+
+def _stack_class(cls: type) -> type:
+    """The class instances of ``cls`` stack as with instances of its siblings: its nearest ``_STACK_BASE`` class."""
+    for c in cls.__mro__:
+        if c.__dict__.get("_STACK_BASE", False):
+            return c
+    return cls
 
 
 def _slot_names(cls: type) -> list[str]:
@@ -221,7 +235,10 @@ def stack(objs: list[Any], _path: str = "") -> Any:
     where = _path or cls.__name__
     kinds = sorted({type(o).__name__ for o in objs})
     if len(kinds) > 1:
-        raise ValueError(f"stack: {where}: instances of different classes ({', '.join(kinds)}) cannot be stacked")
+        bases = {_stack_class(type(o)) for o in objs}
+        if len(bases) > 1:
+            raise ValueError(f"stack: {where}: instances of different classes ({', '.join(kinds)}) cannot be stacked")
+        cls = bases.pop()   # subclasses that differ only in how they are built: one law
     if not isinstance(objs[0], Batchable):
         raise TypeError(f"stack: {where}: {cls.__name__} is not Batchable")
     out = object.__new__(cls)

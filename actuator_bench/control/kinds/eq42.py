@@ -115,6 +115,8 @@ class Eq42(PD):
     __slots__ = ("use_f", "use_w", "gear", "dt", "sign_source", "viscous_source", "dz_gap", "deadband",
                  "fo", "dz", "tt", "f_hat", "w_hat")
     _STRUCT = ("sign_source", "viscous_source", "dz_gap")
+    #: the variants (Paper, PaperSmooth, PaperSmoothW) differ only in their construction: they stack together
+    _STACK_BASE = True
     SIGNAL_NAMES: tuple[str, ...] = SIGNAL_NAMES
 
     def __init__(self, ctx: ControllerContext, *, sign_source: str = "measured", viscous_source: str = "measured",
