@@ -416,3 +416,33 @@ def test_analyze_of_a_plant_without_play_is_the_rigid_loop():
         ss = mechanics(m, mode)
         assert ss.nstates == 2 and np.allclose(ss.A, [[0.0, 1.0], [0.0, -203.5034 / 95.1089]])
     assert not two_mass_of(load_scenario("paper_simulation")).rigid
+
+
+def test_replay_nominal_sets_the_plant_from_an_identified_model(tmp_path):
+    """--nominal identified.json: the replayed plant is the file's model (mass over the scenario's reducer-side
+    inertia, the asymmetric friction and no offset); --nominal nominal.yaml: M, Fc, Fv, the scenario's offset."""
+    import json
+
+    from actuator_bench.studies.replay import replay
+
+    _synthetic_recording(tmp_path / "r.npz", None, 3000)
+    v = lambda x: {"value": x, "ci95": [x, x]}   # noqa: E731
+    doc = {"friction": "asymmetric", "inertia": v(96.0), "viscous": v(200.0), "coulomb": v(20.0), "offset": v(-3.0),
+           "viscous_positive": v(170.0), "viscous_negative": v(240.0), "coulomb_positive": v(20.2),
+           "coulomb_negative": v(20.6)}
+    (tmp_path / "identified.json").write_text(json.dumps(doc))
+    out = replay("emps", tmp_path / "r.npz", tmp_path / "a", nominal=str(tmp_path / "identified.json"))
+    p = out["plant"]
+    assert p["mass"] == pytest.approx(96.0, rel=1e-12) and p["offset"] == 0.0
+    assert (p["coulomb"], p["coulomb_negative"], p["viscous"], p["viscous_negative"]) == (20.2, 20.6, 170.0, 240.0)
+    again = load_scenario(tmp_path / "a" / "scenario.yaml")        # the scenario as replayed, loadable
+    assert again.plant.friction.coulomb_negative == 20.6
+    assert again.reference.file == str((tmp_path / "a" / "reference.csv").resolve())
+    (tmp_path / "nominal.yaml").write_text("nominal:\n  load_inertia: 94.0\n  friction: {coulomb: 19.0, viscous: 210.0}\n")
+    out = replay("emps", tmp_path / "r.npz", tmp_path / "b", nominal=str(tmp_path / "nominal.yaml"))
+    p = out["plant"]
+    assert p["mass"] == pytest.approx(94.0, rel=1e-12) and (p["coulomb"], p["viscous"], p["offset"]) == (19.0, 210.0, -3.1648)
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(ScenarioError, match="identified.json"):
+        replay("emps", tmp_path / "r.npz", tmp_path / "c", nominal=str(tmp_path / "bad.json"))
+    assert not (tmp_path / "c").exists()
