@@ -9,7 +9,7 @@ A run is **physically unacceptable** (``acceptable`` false; the text outputs say
 acceptable" / "physically UNACCEPTABLE", :func:`verdict_line`: the verdict is about what the drive
 train, the motors and a stable loop can bear, not about how precisely the run tracks) when any of these
 holds (thresholds are scenario keys, documented in
-:class:`actuator_bench.config.scenario.Metrics` and :class:`actuator_bench.config.scenario.Ratings`):
+:class:`actuator_bench.config.sections.MetricsConfig` and :class:`actuator_bench.config.sections.RatingsConfig`):
 
 * the simulation diverged, or a plug-in controller failed (status ``controller_error``);
 * peak |C| (``torque_transmitted``) > ``plant.ratings.gear_peak_torque``;
@@ -54,7 +54,8 @@ from typing import Any
 
 import numpy as np
 
-from ..config.scenario import ChirpReference, RampReference, Reference, Scenario, SineReference, StepReference
+from ..config.scenario import Scenario
+from ..control.reference import ChirpReference, RampReference, Reference, SineReference, StepReference
 
 #: traces the metrics and the verdict read (a batch stores these per simulation)
 METRIC_TRACES: tuple[str, ...] = ("time", "error", "u_command", "u", "friction_true", "torque_transmitted",
@@ -231,7 +232,7 @@ def reference_period(ref: Reference, t0: float, t1: float) -> float:
       a constant speed, and the error of a stable loop settles; :func:`growth_not_judged` asks instead
       that the step or start precede the compared quarters).
 
-    >>> from actuator_bench.config.scenario import ChirpReference, SineReference, StepReference
+    >>> from actuator_bench.control.reference import ChirpReference, SineReference, StepReference
     >>> reference_period(SineReference(frequency=0.05), 0.0, 2.0)
     20.0
     >>> reference_period(ChirpReference(f0=0.2, f1=2.0, sweep_time=9.0), 1.0, 10.0)   # f(1 s) = 0.4 Hz
