@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -139,3 +140,73 @@ def test_check_cli_json_and_text():
     p = subprocess.run([sys.executable, "-m", "actuator_bench", "check", "paper_simulation", "--set", "sim.duration=1",
                         "--max-halvings", "1"], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "--max-halvings" in p.stderr
+
+
+# ------------------------------------------------------------------ the verdict: h/2 and h/4 both agree with h
+
+#: a voltage-driven step of 0.5 rad under pid (issue 20: check passed a step whose load-angle error was above
+#: its own bar): an event near 8.5 s resolves one way at 0.5 ... 0.125 ms and the other way from 62.5 us down
+VOLTAGE_STEP = ["plant.motors.drive=voltage", "reference.kind=step", "reference.amplitude=0.5", "controller.kind=pid",
+                "sim.duration=10"]
+
+
+def _theta(sc, timestep):
+    from actuator_bench.runs.runner import run_scenario
+    from actuator_bench.studies.check import with_timestep
+
+    return np.asarray(run_scenario(with_timestep(sc, timestep)).traces["theta_load"])
+
+
+def _row(h, onsets=3):
+    return {"timestep": h, "status": "ok", "rms_error": 0.1, "max_error": 0.2, "stuck_fraction": 0.5, "stick_onsets": onsets}
+
+
+def test_the_verdict_sees_an_event_that_flips_between_h_half_and_h_quarter():
+    from actuator_bench.studies.check import verdict
+
+    j0, t = 0.01, np.linspace(0.0, 1.0, 101)
+    rows = [_row(h) for h in (1e-3, 5e-4, 2.5e-4)]
+    smooth = [{"theta_load": np.sin(t) + c * h} for c, h in zip((4.0,) * 3, (1e-3, 5e-4, 2.5e-4))]  # error C h
+    v = verdict(rows, smooth, j0)
+    # first order: 2 |d| vs h/2 and 4/3 |d| vs h/4 are both the error at h, C h = 4e-3 rad = 0.4 j0
+    assert v["theta_load_error_over_j0"] == pytest.approx(0.4, rel=1e-9)
+    assert v["theta_load_max_diff_over_j0"] == pytest.approx([0.2, 0.3], rel=1e-9) and not v["converged"]
+    # h and h/2 agree to 0.02 j0 (a pair alone passes), but at h/4 the load sits 0.5 j0 elsewhere after t = 0.6
+    flip = np.where(t > 0.6, 0.5 * j0, 0.0)
+    v = verdict(rows, [{"theta_load": np.sin(t)}, {"theta_load": np.sin(t) + 2e-4}, {"theta_load": np.sin(t) + flip}], j0)
+    assert v["theta_load_max_diff_over_j0"][0] == pytest.approx(0.02) and not v["within_tolerance"]["theta_load"]
+    # the onset counts: h/2 agrees with h, h/4 does not
+    same = [{"theta_load": np.sin(t)}] * 3
+    v = verdict([_row(1e-3, 20), _row(5e-4, 20), _row(2.5e-4, 26)], same, j0)
+    assert v["within_tolerance"]["theta_load"] and not v["within_tolerance"]["stick_onsets"] and not v["converged"]
+    assert verdict([_row(1e-3, 20), _row(5e-4, 21), _row(2.5e-4, 19)], same, j0)["converged"]
+
+
+def test_a_converged_verdict_is_confirmed_by_a_sixteen_times_finer_run():
+    sc = load_scenario("paper_simulation", ["sim.duration=3"])
+    res = check_timestep(sc)
+    assert res["converged"] is True and len(res["verdicts"]) == 1
+    v = res["verdicts"][0]
+    j0, h = sc.plant.backlash.half_width, sc.sim.timestep
+    # the independent measure: the load angle at h against a run at h/16 (whose own error is h/16's: 1/16 of h's)
+    measured = float(np.max(np.abs(_theta(sc, h) - _theta(sc, h / 16)))) / j0 * 16 / 15
+    assert measured < TOL_TRAJECTORY_J0
+    assert v["theta_load_error_over_j0"] == pytest.approx(measured, rel=0.25)   # the first-order estimate
+
+
+@pytest.mark.slow
+def test_voltage_drive_step_is_converged_only_where_a_much_finer_run_says_so():
+    sc = load_scenario("paper_simulation", VOLTAGE_STEP)
+    res = check_timestep(sc)
+    j0, h = sc.plant.backlash.half_width, sc.sim.timestep
+    chosen = res["converged_timestep"]
+    assert res["converged"] is False and chosen is not None and chosen < h
+    # independent: every step tried until the chosen one, against a run 8 times finer than the chosen step
+    ref = _theta(sc, chosen / 8)
+    steps = [h / 2 ** k for k in range(round(math.log2(h / chosen)) + 1)]
+    error = {s: float(np.max(np.abs(_theta(sc, s) - ref))) / j0 for s in steps}
+    assert error[chosen] < TOL_TRAJECTORY_J0                               # the chosen step meets the bar ...
+    assert all(error[s] > TOL_TRAJECTORY_J0 for s in steps if s > chosen)  # ... and no coarser step does
+    # what the old rule (one pair) passed: a step whose difference with h/2 is within the bar, its error not
+    passed_by_a_pair = [p["timesteps"][0] for p in res["comparisons"] if p["converged"]]
+    assert passed_by_a_pair and passed_by_a_pair[0] > chosen and error[passed_by_a_pair[0]] > TOL_TRAJECTORY_J0

@@ -13,7 +13,7 @@ script is ``actuator_bench.cli:entry``.
 * :mod:`.common`, :mod:`.live`, :mod:`.progress` - what the handlers share: the scenario, ``--set``
   refusals, the stop lines; ``--rerun``'s sinks; the one progress reporter;
 * one module per command: :mod:`.run`, :mod:`.compare`, :mod:`.sweep`, :mod:`.analyze`, :mod:`.figures`,
-  :mod:`.identify`, :mod:`.probe`, :mod:`.check`, :mod:`.bench` (``register``: its sub-parser;
+  :mod:`.identify`, :mod:`.probe`, :mod:`.check`, :mod:`.reproduce`, :mod:`.bench` (``register``: its sub-parser;
   ``handle``: the command).
 
 Examples::
@@ -28,6 +28,7 @@ Examples::
     actuator-bench probe presliding paper_simulation --set plant.friction.model=lugre
     actuator-bench identify paper_experiment --set plant.friction.coulomb=6.5 --out runs/id
     actuator-bench compare paper_experiment --nominal runs/id/nominal.yaml --variants coulomb_ff,pid_ff
+    actuator-bench reproduce lugre1995 --out runs/lugre1995
     actuator-bench bench --json
 """
 

@@ -8,9 +8,10 @@
       or fails while running (one line naming it; what was recorded is still written), or a
       ``--rerun`` mode that could not work / a recording that failed (the run is written)
 3     the simulation diverged (one line saying when and where; what was recorded is still written)
-130   stopped by SIGINT (Ctrl-C), 143 by SIGTERM: 128 + the signal. ``run``, ``compare`` and
-      ``sweep`` (``stops_at_step``) stop at the next control step and write what they have (one
-      line says so; they return ``stop.exit_status``); the other commands stop at once (one line)
+130   stopped by SIGINT (Ctrl-C), 143 by SIGTERM: 128 + the signal. ``run``, ``compare``,
+      ``sweep`` and ``reproduce`` (``stops_at_step``) stop at the next control step (``reproduce``:
+      within a few thousand physics steps) and write what they have (one line says so; they return
+      ``stop.exit_status``); the other commands stop at once (one line)
 ====  ==========================================================================================
 
 A command's handler (``args.func``) returns 0, 2 or 3 for what it ran (it writes the line that says
