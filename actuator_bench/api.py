@@ -177,7 +177,7 @@ class Result:
 
     def __repr__(self) -> str:
         m = self.metrics
-        verdict = verdict_line(m) or "acceptable"
+        verdict = verdict_line(m)
         return (f"<Result {self.scenario.name} {self.scenario.controller.kind}: rms_error {m.get('rms_error', float('nan')):.6g}"
                 f" rad, {verdict}>")
 
@@ -279,9 +279,9 @@ def run(scenario: Scenario | str | Path, controller: ControllerLike = None, *, o
 class CompareResult(Mapping[str, Result]):
     """The judged runs of a comparison, by variant label, as :func:`compare` returns it.
 
-    A read-only mapping label -> :class:`Result`, with :attr:`ranking` (the acceptable labels, best
-    rms_error first), :meth:`table` (the text ``actuator-bench compare`` prints) and :meth:`write`
-    (``compare.json`` and one run directory per label).
+    A read-only mapping label -> :class:`Result`, with :attr:`ranking` (the finished acceptable labels,
+    best rms_error first; one cut short by a stop is never ranked), :meth:`table` (the text
+    ``actuator-bench compare`` prints) and :meth:`write` (``compare.json`` and one run directory per label).
 
     Parameters
     ----------
