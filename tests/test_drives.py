@@ -250,3 +250,89 @@ def test_probe_motor_cli_writes_the_csv_and_a_plot_of_the_line(tmp_path):
     x = np.asarray(curve.get_xdata())
     np.testing.assert_allclose(curve.get_ydata(), _line(x, 48.0, 0.06, 0.06, 1.1, 10.0, 50.0, 6), rtol=1e-12, atol=1e-9)
     assert np.any(np.isclose(x, (48.0 - 11.0) / 3.0))     # the corner where the line leaves the current limit
+
+
+# ---------------------------------------------------------------- the voltage drive's current limit (issue 20)
+
+@pytest.mark.parametrize("motor_set, V, R, L, kt, ke, i_lim", [
+    (["plant.motors.inductance=2e-2"], 48.0, 1.1, 2e-2, 0.06, 0.06, 10.0),
+    ([*[o for o in OTHER if "inductance" not in o], "plant.motors.inductance=4e-2"],     # Kt != Ke
+     24.0, 2.3, 4e-2, 0.045, 0.05, 6.0),
+])
+def test_voltage_drive_limits_the_winding_current_as_the_circuit_solution(motor_set, V, R, L, kt, ke, i_lim):
+    # the reducer held at omega (its velocity reset before every step, so the motor speed is held as the closed
+    # form assumes): L di/dt = v - R i - Ke w_m from i = 0 at full voltage is i_inf (1 - exp(-t R/L)) until it
+    # reaches the limit at t* = (L/R) ln(i_inf / (i_inf - I_lim)); a chopper then holds i = I_lim with the
+    # terminal voltage lowered to R I_lim + Ke w_m
+    sc = load_scenario("paper_simulation", ["plant.motors.drive=voltage", *motor_set])
+    built = build_model(sc, "motor_probe")
+    plant = Plant(built, sc)
+    m, d = plant.m, plant.d
+    ids = list(built.motor_ids)
+    gear, w_out = sc.plant.gear_ratio, 0.02 * V / ke / sc.plant.gear_ratio      # 2 % of no-load speed
+    w_m = gear * w_out
+    i_inf = (V - ke * w_m) / R
+    t_star = L / R * np.log(i_inf / (i_inf - i_lim))
+    h = m.opt.timestep
+    n = int(3 * t_star / h)
+    current, volt = np.empty(n), np.empty(n)
+    chop = built.chopper_slot
+    for k in range(n):
+        d.qvel[built.dof_reducer] = w_out
+        d.ctrl[ids] = V
+        d.ctrl[built.probe_actuator] = 0.0
+        d.userdata[0] = 1.0                   # the force record: this step is "the first substep"
+        mujoco.mj_step(m, d)
+        current[k] = d.actuator_force[ids[0]] / kt          # MuJoCo's torque K'i' = Kt i
+        volt[k] = d.userdata[chop + 3]
+        assert np.all(d.ctrl[ids] == V)       # the caller's command is left in ctrl
+    t = (np.arange(n) + 1) * h                # the force of a step carries the current at its end
+    closed = np.minimum(i_inf * (1.0 - np.exp(-t * R / L)), i_lim)
+    np.testing.assert_allclose(current, closed, rtol=1e-9, atol=1e-9 * i_lim)
+    before, after = t + h <= t_star, t - h >= t_star   # whole steps before / after the limit is reached
+    assert before.sum() >= 5 and after.sum() >= 5
+    np.testing.assert_allclose(volt[before], V, rtol=1e-12)
+    np.testing.assert_allclose(volt[after], R * i_lim + ke * w_m, rtol=1e-9)
+    assert i_inf > 1.5 * i_lim                # without the limit the winding would carry 1.5x more (can fail)
+
+
+def test_voltage_drive_step_keeps_the_winding_current_within_the_limit():
+    # issue 20: paper_experiment, voltage drive, a 0.5 rad step. The command's own current (V_cmd - Ke w_m)/R
+    # reaches several times the 10 A limit; the drive lowers the terminal voltage instead of clipping the torque
+    base = ["plant.motors.drive=voltage", "reference.kind=step", "reference.amplitude=0.5", "sim.duration=1.5"]
+    for extra in ([], ["plant.motors.inductance=0"]):
+        sc = load_scenario("paper_experiment", base + extra)
+        r = run_scenario(sc)
+        assert r.diverged is None
+        tr = r.traces
+        w_m = 50.0 * tr["omega_reducer"]
+        v_cmd = np.clip(1.1 * tr["u_command"] / (50 * 6 * 0.06), -48.0, 48.0)
+        assert np.max(np.abs(v_cmd - 0.06 * w_m) / 1.1) > 3.0 * 10.0
+        for i in range(1, 7):
+            cur, volt = tr[f"motor_current_{i}"], tr[f"motor_voltage_{i}"]
+            assert np.max(np.abs(cur)) <= 1.1 * 10.0
+            assert np.max(np.abs(cur)) > 0.999 * 10.0            # it does run at the limit
+            np.testing.assert_allclose(tr[f"motor_torque_{i}"], 0.06 * cur, rtol=1e-12, atol=1e-12)
+            # the drive only lowers the command's magnitude, toward the back-EMF
+            assert np.all(np.abs(volt) <= np.abs(v_cmd) + 1e-9)
+            if extra:   # no inductance: the winding current is (v - Ke w_m)/R at the recorded substep's state
+                np.testing.assert_allclose(cur, (volt - 0.06 * w_m) / 1.1, rtol=1e-9, atol=1e-9)
+                free = np.abs(v_cmd - 0.06 * w_m) / 1.1 < 10.0 * (1 - 1e-9)
+                np.testing.assert_allclose(volt[free], v_cmd[free], rtol=1e-12, atol=1e-12)
+                assert (~free).sum() > 10
+
+
+def test_an_open_motors_terminal_voltage_is_its_back_emf():
+    sc = load_scenario("paper_simulation", ["sim.duration=0.5", "plant.motors.drive=voltage",
+                                            "plant.motors.back_emf_constant=0.07", "reference.kind=ramp",
+                                            "reference.slope=1.0", "controller.kp=2000", "controller.kd=100",
+                                            "plant.faults=[{time: 0.2, kind: open, motor: 3}]"])
+    r = run_scenario(sc)
+    assert r.diverged is None
+    tr = r.traces
+    after = tr["time"] >= 0.2
+    w_m = 50.0 * tr["omega_reducer"]
+    np.testing.assert_allclose(tr["motor_voltage_3"][after], 0.07 * w_m[after], rtol=1e-12, atol=1e-12)
+    assert np.all(tr["motor_current_3"][after] == 0.0)
+    assert np.max(np.abs(w_m[after])) > 1.0
+    assert not np.allclose(tr["motor_voltage_1"][after], tr["motor_voltage_3"][after])   # the others drive

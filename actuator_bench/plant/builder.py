@@ -122,6 +122,8 @@ class BuiltModel:
     short_ids: dict[int, tuple[int, int]] = field(default_factory=dict)
     #: id of the actuator whose activation is the LuGre bristle state z (-1: Tustin friction)
     lugre_actuator: int = -1
+    #: first userdata slot of the voltage drive's current limit (native.NUMERIC_CHOPPER; -1: no chopper)
+    chopper_slot: int = -1
     #: MuJoCo's warnings while compiling (one line each; the plant quotes them if the run diverges)
     compile_warnings: tuple[str, ...] = ()
 
@@ -195,8 +197,10 @@ def _set_dcmotor(act: mujoco.MjsActuator, mo: Motors, consts: drives.MotorConsta
     equivalent circuit of :func:`actuator_bench.plant.drives.dcmotor_parameters`).
 
     current drive: input ``ff`` (the set point Kt*I* in torque units) with the on-board controller's
-    Vmax = supply voltage, set point limited to Kt*I_limit; voltage drive: input ``voltage`` limited
-    to +-supply voltage. Both: torque saturation Kt*I_limit. ``passive_short``: the same winding
+    Vmax = supply voltage, set point limited to Kt*I_limit, torque saturation Kt*I_limit; voltage
+    drive: input ``voltage`` limited to +-supply voltage, no torque saturation: its winding current
+    is limited by the drive lowering the terminal voltage (the chopper of
+    :mod:`actuator_bench.plant.native`), so the torque is always Kt times the winding current. ``passive_short``: the same winding
     with shorted terminals (``input="none"``), no limit, no rotor inertia (the motor's actuator has it).
     """
     assert mo.inductance is not None and mo.supply_voltage is not None and mo.current_limit is not None
@@ -211,7 +215,7 @@ def _set_dcmotor(act: mujoco.MjsActuator, mo: Motors, consts: drives.MotorConsta
     elif mo.drive == "current":
         spec_input, controller, saturation = mujoco.mjtCtrlInput.mjINPUT_FF, [0.0] * 5 + [mo.supply_voltage], [kt_lim, 0.0, 0.0]
     else:
-        spec_input, controller, saturation = mujoco.mjtCtrlInput.mjINPUT_VOLTAGE, [0.0] * 6, [kt_lim, 0.0, 0.0]
+        spec_input, controller, saturation = mujoco.mjtCtrlInput.mjINPUT_VOLTAGE, [0.0] * 6, [0.0] * 3
     act.set_to_dcmotor(motorconst=[par["motorconst"], 0.0], resistance=par["resistance"], saturation=saturation,
                        inductance=[par["inductance"], 0.0], controller=controller, thermal=thermal,
                        ctrlspec=int(spec_input))
@@ -339,6 +343,9 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
         passive.add_lugre_state(spec, "reducer")
     # the sensor callback also records every actuator's first-substep force (userdata[NUSERDATA:])
     spec.nuserdata = passive.NUSERDATA + len(spec.actuators)
+    mo = sc.plant.motors
+    # the voltage drive's current limit (a chopper: the native passive callback lowers the terminal voltage)
+    chopper = passive.add_chopper(spec, mo.count) if mo.drive == "voltage" else -1
     m = _compile(spec, compile_warnings)
     groups, short_groups = _fault_groups(sc)
     for g in short_groups.values():   # the shorted windings exist only from their fault on
@@ -361,6 +368,10 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
     else:
         passive.configure(m, dof("reducer"), dof("slack"), (fr.stiction, fr.stribeck), None, sc.plant.backlash.wear_rate)
     motor_ids = tuple(m.actuator(f"motor_{i}").id for i in range(1, sc.plant.motors.count + 1))
+    consts = drives.motor_constants(mo)
+    if chopper >= 0:
+        assert mo.current_limit is not None
+        passive.configure_chopper(m, chopper, motor_ids, mo.current_limit * consts.kt / consts.ke)
     probe = {"friction_probe": "probe_velocity", "backlash_probe": "probe_position",
              "motor_probe": "probe_velocity"}.get(variant)
     return BuiltModel(
@@ -373,9 +384,10 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
         limit_solref=solref,
         backlash_stiffness_measured=k_meas,
         backlash_damping_measured=d_meas,
-        constants=drives.motor_constants(sc.plant.motors),
+        constants=consts,
         motor_groups=groups,
         short_ids={mot: (m.actuator(f"motor_{mot}_short").id, g) for mot, g in short_groups.items()},
         lugre_actuator=m.actuator(passive.LUGRE_ACTUATOR).id if isinstance(fr, LugreFriction) else -1,
+        chopper_slot=chopper,
         compile_warnings=tuple(dict.fromkeys(compile_warnings)),
     )

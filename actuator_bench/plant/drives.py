@@ -17,11 +17,25 @@ Three drives (``plant.motors.drive``):
     current limit (``ctrlrange``). The drive delivers I* whatever the motor's true Kt: the torque is
     Kt_true*I*.
 ``voltage``
-    the raw terminal voltage: the controller's torque is converted with the *nominal* R and Kt,
-    V = R_nominal * tau_motor / Kt_nominal, limited to +-V_supply; the back-EMF (Ke*omega) and the
-    winding's lag L/R are plant effects the controller does not know.
+    the raw terminal voltage from a current-limited (chopper) drive: the controller's torque is
+    converted with the *nominal* R and Kt, V = R_nominal * tau_motor / Kt_nominal, limited to
+    +-V_supply; the back-EMF (Ke*omega) and the winding's lag L/R are plant effects the controller
+    does not know. The drive limits the *winding current*: in every physics step of length h it
+    lowers the terminal voltage so that |i| <= current_limit at the step's end,
+    v in Ke*omega + R*(+-I_limit - a*i)/(1 - a), a = exp(-h*R/L) (a = 0 without inductance), the
+    bound that MuJoCo's exact current update i(t+h) = a*i + (1 - a)*(v - Ke*omega)/R (omega held
+    over the step) gives; then the supply. It runs in the native passive callback
+    (:mod:`actuator_bench.plant.native`, ``csrc/passive.c``); this drive has no torque saturation,
+    so its torque is always Kt times the winding current.
 
-Both dcmotor drives clip each motor's torque at Kt*current_limit (MuJoCo's ``saturation``).
+The current drive clips each motor's torque at Kt*current_limit (MuJoCo's ``saturation``; its set
+point is limited to the current limit too, so the winding current stays within it).
+
+Record convention (:meth:`actuator_bench.plant.stepper.Plant.drive_traces`): the per-motor traces of
+control step k are those of the period's first substep [t_k, t_k + h], computed from the state at
+t_k: the terminal voltage during it, and the torque and winding current MuJoCo applies in it, which
+are the current at its end, i(t_k + h) (MuJoCo's dcmotor applies the updated current, ``actearly``).
+An open motor's terminal voltage is its back-EMF Ke*omega_motor (no current); a shorted one's 0.
 
 MuJoCo's ``dcmotor`` uses ONE motor constant K for torque and back-EMF (the geometric mean when
 ``motorconst`` gives two). To simulate Kt != Ke exactly, :func:`dcmotor_parameters` passes the

@@ -71,7 +71,8 @@ from ..errors import NativeBuildError
 
 __all__ = ["install", "verify", "CallbackConflict", "configure", "library_path", "NativeBuildError", "USERDATA", "NUSERDATA",
            "NUMERIC_STRIBECK", "NUMERIC_RECORD", "NUMERIC_LUGRE", "NUMERIC_WEAR", "SENSOR_NAME",
-           "LUGRE_ACTUATOR", "LugreParams", "add_lugre_state", "wear_completed"]
+           "LUGRE_ACTUATOR", "LugreParams", "add_lugre_state", "wear_completed", "NUMERIC_CHOPPER",
+           "CHOPPER_SLOTS", "CHOPPER_RECORDED", "add_chopper", "configure_chopper"]
 
 #: numeric [dof, alpha1 (N*m), beta (s/rad)]: the Stribeck term acts on that dof (dof -1: off)
 NUMERIC_STRIBECK = "actuator_bench_stribeck"
@@ -82,6 +83,12 @@ NUMERIC_RECORD = "actuator_bench_record"
 NUMERIC_LUGRE = "actuator_bench_lugre"
 #: numeric [reducer dof, slack dof, k_w (rad/(N*m*rad))]: the wear integral (k_w = 0: off)
 NUMERIC_WEAR = "actuator_bench_wear"
+#: numeric [first userdata slot u, count, then per motor: actuator id, current limit (MuJoCo's current units,
+#: A*Kt/Ke)]: the voltage drive's current limit (a chopper; csrc/passive.c); absent: off. Four userdata
+#: slots per motor from u on: command, the voltage written into ctrl, written flag, recorded voltage
+NUMERIC_CHOPPER = "actuator_bench_chopper"
+#: userdata slots per chopped motor, and the offset of the recorded (first-substep) terminal voltage
+CHOPPER_SLOTS, CHOPPER_RECORDED = 4, 3
 #: the user sensor that makes MuJoCo call the sensor callback at the acceleration stage
 SENSOR_NAME = "actuator_bench_forces"
 #: the state-holding actuator whose activation is the LuGre bristle deflection z [rad]
@@ -274,3 +281,25 @@ def configure(model: mujoco.MjModel, dof_reducer: int, dof_slack: int, stribeck:
         lg.data[:] = [-1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     w = model.numeric(NUMERIC_WEAR)
     w.data[:] = [float(dof_reducer), float(dof_slack), float(wear_rate)]
+
+
+def add_chopper(spec: mujoco.MjSpec, count: int) -> int:
+    """Declare the voltage drive's current limit for ``count`` motors (after every actuator and after
+    ``nuserdata`` is set for the force record): the numeric :data:`NUMERIC_CHOPPER` and
+    :data:`CHOPPER_SLOTS` userdata slots per motor. Returns the first slot; the parameters are
+    written by :func:`configure_chopper` on the compiled model."""
+    first = int(spec.nuserdata)
+    spec.nuserdata = first + CHOPPER_SLOTS * count
+    spec.add_numeric(name=NUMERIC_CHOPPER, data=[float(first), float(count)] + [-1.0, 0.0] * count)
+    return first
+
+
+def configure_chopper(model: mujoco.MjModel, first: int, actuator_ids: Any, current_limits: Any) -> None:
+    """Write the chopper's parameters: each motor's actuator id and its current limit in MuJoCo's
+    current units (the winding's limit [A] times Kt/Ke: MuJoCo's current of the equivalent circuit,
+    :func:`actuator_bench.plant.drives.dcmotor_parameters`)."""
+    ids, lims = list(actuator_ids), [float(x) for x in current_limits]
+    data = [float(first), float(len(ids))]
+    for a, lim in zip(ids, lims, strict=True):
+        data += [float(a), lim]
+    model.numeric(NUMERIC_CHOPPER).data[:] = data

@@ -211,6 +211,10 @@ class Plant:
         self._rows = sc.sim.n_control
         self._frc = np.zeros((self._rows, self._nact) if self._rec_drive else (0, 0))
         self._ctl = np.zeros((self._rows, self.n_motors) if self._rec_drive else (0, 0))
+        # the voltage drive's current limit: the terminal voltage of each motor in the recorded substep
+        # (native chopper: userdata slot chopper_slot + CHOPPER_SLOTS*j + CHOPPER_RECORDED)
+        self._chop = (np.arange(self.n_motors) * passive.CHOPPER_SLOTS + built.chopper_slot + passive.CHOPPER_RECORDED
+                      if built.chopper_slot >= 0 else None)
         self._k = 0
         self._ud_motor = slice(passive.NUSERDATA, passive.NUSERDATA + self._nact)
         self._ctl_src = self._motor_slice if self._motor_slice is not None else self._motor_ids
@@ -424,19 +428,27 @@ class Plant:
         if self._rec_drive and self._k < self._rows:
             k = self._k
             self._frc[k] = ud[self._ud_motor]
-            self._ctl[k] = self._ctrl[self._ctl_src]
+            self._ctl[k] = self._ctrl[self._ctl_src] if self._chop is None else ud[self._chop]
             self._k = k + 1
         return self.u_applied, self.friction_true, self.torque_transmitted
 
     def drive_traces(self, rows: int, omega_reducer: np.ndarray) -> dict[str, np.ndarray]:
         """Per-motor traces of the first ``rows`` control periods (dcmotor drives; {} otherwise).
 
-        ``motor_torque_i`` [N*m, motor side]: motor i's electromagnetic torque in the period's first
-        substep (its actuator, or its shorted winding after a short; cogging is not in it);
-        ``motor_current_i`` [A] = motor_torque_i / Kt_i (the winding current after the drive's
-        current limit; 0 when open); ``motor_voltage_i`` [V]: the terminal voltage the drive applies
-        (voltage drive: the command clipped at the supply; current drive: the drive law
-        clip(R*I* + Ke*omega_motor, +-V_supply) with the cold R; 0 while shorted);
+        Record convention: the row of control step k holds the values of the period's **first
+        substep** [t_k, t_k + h] (h = ``sim.timestep``), computed from the state at t_k, as the other
+        force traces (``friction_true``, ``torque_transmitted``, ``u``) do.
+
+        ``motor_torque_i`` [N*m, motor side]: motor i's electromagnetic torque in that substep (its
+        actuator, or its shorted winding after a short; cogging is not in it). MuJoCo applies the
+        current at the substep's end (its dcmotor's exact current update, ``actearly``), so
+        ``motor_current_i`` [A] = motor_torque_i / Kt_i is the winding current i(t_k + h) (0 when
+        open); the voltage drive has no torque saturation, so this is the winding current itself, kept
+        within the current limit by its drive; ``motor_voltage_i`` [V]: the terminal voltage during
+        that substep - voltage drive: the command clipped at the supply and lowered by the current
+        limit, i(t_k + h) = a*i(t_k) + (1 - a)*(v - Ke*omega_motor(t_k))/R with a = exp(-h*R/L) (a = 0
+        without inductance); current drive: the drive law clip(R*I* + Ke*omega_motor, +-V_supply) with
+        the cold R; 0 while shorted; an open motor's back-EMF Ke*omega_motor (no current flows);
         ``motor_current`` [A]: the sum over motors. ``omega_reducer`` [rad/s]: the output speed at t_k.
         """
         if not self._rec_drive or rows == 0:
@@ -448,25 +460,29 @@ class Plant:
         cst = self.constants
         kt = np.repeat(cst.kt[None, :], rows, axis=0)
         shorted = np.zeros((rows, n), dtype=bool)
+        opened = np.zeros((rows, n), dtype=bool)
         for step, j, kind, v in self._fault_log:
             if kind == "weak":
                 kt[step:, j] *= v
             elif kind == "short":
                 shorted[step:, j] = True
+                opened[step:, j] = False
             else:
                 shorted[step:, j] = False
+                opened[step:, j] = True
         torque = frc[:, list(self._motor_ids)]
         for mot, (sid, _) in self.built.short_ids.items():
             torque[:, mot - 1] = torque[:, mot - 1] + frc[:, sid]
         current = torque / kt
         vs, i_lim = self.supply_voltage, self.current_limit
+        # back-EMF Ke*omega_motor at t_k (a weak fault scales Ke with Kt)
+        emf = (cst.ke[None, :] * (kt / cst.kt[None, :])) * (self.gear * omega_reducer[:rows, None])
         if self.drive == "voltage":
-            volt = np.clip(ctl, -vs, vs)
+            volt = np.clip(ctl, -vs, vs)     # the native chopper's voltage, within the supply already
         else:
             i_set = np.clip(ctl / kt, -i_lim, i_lim)       # MuJoCo clamps the set point at its ctrlrange
-            emf = (cst.ke[None, :] * (kt / cst.kt[None, :])) * (self.gear * omega_reducer[:rows, None])
             volt = np.clip(cst.resistance[None, :] * i_set + emf, -vs, vs)
-        volt = np.where(shorted, 0.0, volt)
+        volt = np.where(shorted, 0.0, np.where(opened, emf, volt))
         out: dict[str, np.ndarray] = {}
         for j in range(n):
             out[f"motor_torque_{j + 1}"] = np.ascontiguousarray(torque[:, j])

@@ -15,6 +15,21 @@
  *     the laws actuator_bench.laws.lugre_g and lugre_bristle_force (alpha2*w is the joint damper).
  *     Numeric "actuator_bench_lugre" = [dof, id, sigma0, sigma1, alpha0, alpha1, ws].
  *
+ *   - the current limit of a voltage drive (a chopper), before MuJoCo computes the actuators: for each
+ *     motor of the numeric "actuator_bench_chopper" = [first userdata slot u, count, then per motor
+ *     (actuator id, current limit I' in MuJoCo's current units)] the terminal voltage is reduced so
+ *     that the winding current at the end of this step stays within +-I'. MuJoCo's dcmotor advances
+ *     its current exactly for the voltage V and the motor speed w held over the step,
+ *         i_next = a*i + (1 - a)*(V - K*w)/R,  a = exp(-timestep/te)  (te = L/R; a = 0 without L),
+ *     so V is clipped to [K*w + R*(-I' - a*i)/(1 - a), K*w + R*(I' - a*i)/(1 - a)], then to the
+ *     actuator's ctrlrange (the supply), with R the winding's resistance at its temperature
+ *     (thermal model: R*(1 + tc*(T + T_ambient - T_ref)), as MuJoCo computes it). The command stays
+ *     the caller's: userdata[u + 4j] keeps motor j's command, [u + 4j + 1] the voltage written
+ *     into ctrl, [u + 4j + 2] = 1 while ctrl holds that voltage (the sensor callback puts the command
+ *     back into ctrl after the step and clears it; a forward pass without sensors, as RK4's
+ *     intermediate stages, keeps it), [u + 4j + 3] the voltage of the step whose forces are recorded
+ *     (the first substep's, below). A disabled (open or shorted) motor is left alone.
+ *
  * ab_act_dyn (mjcb_act_dyn): the bristle state z is the activation of actuator `id` of the LuGre
  *   numeric (dyntype user, gain and bias 0: it holds the state and applies no force), so z is
  *   MuJoCo simulation state (mjSTATE_ACT), advanced once per mj_step by MuJoCo's own integration,
@@ -56,6 +71,8 @@
 
 /* first userdata slot of the per-actuator force record (actuator_bench.passive.NUSERDATA) */
 #define AB_FORCES 8
+
+static void chop(const mjModel* m, mjData* d);
 
 static int find_numeric(const mjModel* m, const char* name, int size) {
   for (int i = 0; i < m->nnumeric; i++) {
@@ -108,6 +125,7 @@ void ab_passive(const mjModel* m, mjData* d) {
     mjtNum zd = w - q[2] * fabs(w) * z / g;
     d->qfrc_passive[dof] -= q[2] * z + q[3] * zd;
   }
+  chop(m, d);
 }
 
 mjtNum ab_act_dyn(const mjModel* m, const mjData* d, int id) {
@@ -126,6 +144,93 @@ mjtNum ab_act_dyn(const mjModel* m, const mjData* d, int id) {
   mjtNum H = rdt < 1e-5 ? dt * (1.0 - rdt * (0.5 - rdt / 6.0)) : (1.0 - E) / r;
   mjtNum z_next = z * E + w * H;
   return (z_next - z) / dt;
+}
+
+/* motor j's chopper parameters if the model has a valid numeric (count > 0, slots inside userdata) */
+static const mjtNum* chopper_params(const mjModel* m, int* u, int* n) {
+  int i = find_numeric(m, "actuator_bench_chopper", 2);
+  if (i < 0) {
+    return NULL;
+  }
+  const mjtNum* p = m->numeric_data + m->numeric_adr[i];
+  *u = (int)p[0];
+  *n = (int)p[1];
+  if (*n <= 0 || *u < 0 || *u + 4 * *n > m->nuserdata || m->numeric_size[i] < 2 + 2 * *n) {
+    return NULL;
+  }
+  return p + 2;
+}
+
+static void chop(const mjModel* m, mjData* d) {
+  int u, n;
+  const mjtNum* p = chopper_params(m, &u, &n);
+  if (p == NULL) {
+    return;
+  }
+  mjtNum h = m->opt.timestep;
+  for (int j = 0; j < n; j++) {
+    int id = (int)p[2 * j];
+    mjtNum ilim = p[2 * j + 1];
+    if (id < 0 || id >= m->nactuator || m->actuator_dyntype[id] != mjDYN_DCMOTOR || !(ilim > 0)
+        || m->actuator_ctrlnum[id] != 1) {
+      continue;
+    }
+    int c_adr = m->actuator_ctrladr[id];
+    if (m->opt.disableactuator & (1 << m->actuator_group[id])) {
+      continue;
+    }
+    mjtNum* slot = d->userdata + u + 4 * j;
+    mjtNum c = d->ctrl[c_adr];
+    if (slot[2] == 0 || c != slot[1]) {   /* ctrl holds the caller's command (restored, or newly written) */
+      slot[0] = c;
+    }
+    const mjtNum* dyn = m->actuator_dynprm + mjNDYN * id;
+    const mjtNum* gain = m->actuator_gainprm + mjNGAIN * id;
+    mjtNum R = gain[0], K = gain[1], te = dyn[0];
+    int adr = m->actuator_actadr[id];
+    if (dyn[2] > 0 && adr >= 0) {   /* thermal: the temperature slot follows slew and integral */
+      int t_adr = adr + (dyn[7] > 0) + (gain[5] > 0);
+      R *= 1 + gain[2] * (d->act[t_adr] + dyn[4] - gain[3]);
+    }
+    mjtNum a = 0, i = 0;
+    if (te > 0 && adr >= 0) {
+      a = exp(-h / te);
+      i = d->act[adr + m->actuator_actnum[id] - 1];
+    }
+    mjtNum w = d->actuator_velocity[m->actuator_outadr[id]];
+    mjtNum lo = K * w + R * (-ilim - a * i) / (1 - a);
+    mjtNum hi = K * w + R * (ilim - a * i) / (1 - a);
+    mjtNum v = slot[0];
+    v = v < lo ? lo : (v > hi ? hi : v);
+    if (m->actuator_ctrllimited[c_adr]) {
+      const mjtNum* range = m->actuator_ctrlrange + 2 * c_adr;
+      v = v < range[0] ? range[0] : (v > range[1] ? range[1] : v);
+    }
+    d->ctrl[c_adr] = v;
+    slot[1] = v;
+    slot[2] = 1;
+  }
+}
+
+/* after the step's forward pass: the chopped voltage of the recorded step kept, the command back in ctrl */
+static void unchop(const mjModel* m, mjData* d, int record) {
+  int u, n;
+  const mjtNum* p = chopper_params(m, &u, &n);
+  if (p == NULL) {
+    return;
+  }
+  for (int j = 0; j < n; j++) {
+    int id = (int)p[2 * j];
+    mjtNum* slot = d->userdata + u + 4 * j;
+    if (id < 0 || id >= m->nactuator || m->actuator_ctrlnum[id] != 1 || slot[2] == 0) {
+      continue;
+    }
+    if (record) {
+      slot[3] = slot[1];
+    }
+    d->ctrl[m->actuator_ctrladr[id]] = slot[0];
+    slot[2] = 0;
+  }
 }
 
 static void accumulate_wear(const mjModel* m, mjData* d) {
@@ -152,8 +257,10 @@ void ab_sensor(const mjModel* m, mjData* d, int stage) {
   }
   accumulate_wear(m, d);
   if (m->nuserdata < 5 || d->userdata[0] == 0) {
+    unchop(m, d, 0);
     return;
   }
+  unchop(m, d, 1);
   int i = find_numeric(m, "actuator_bench_record", 2);
   if (i < 0) {
     return;
