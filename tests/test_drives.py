@@ -336,3 +336,40 @@ def test_an_open_motors_terminal_voltage_is_its_back_emf():
     assert np.all(tr["motor_current_3"][after] == 0.0)
     assert np.max(np.abs(w_m[after])) > 1.0
     assert not np.allclose(tr["motor_voltage_1"][after], tr["motor_voltage_3"][after])   # the others drive
+
+
+def test_the_current_limit_holds_in_batches_under_every_integrator_and_with_a_hot_winding():
+    base = ["plant.motors.drive=voltage", "reference.kind=step", "reference.amplitude=0.5", "sim.duration=1.5"]
+    for integ in ("euler", "rk4"):
+        tr = run_scenario(load_scenario("paper_experiment", base + [f"sim.integrator={integ}"])).traces
+        peak = max(np.max(np.abs(tr[f"motor_current_{i}"])) for i in range(1, 7))
+        assert 0.999 * 10.0 < peak <= 1.1 * 10.0, integ
+    # a sweep's lanes run the same native limit: bit-identical to run
+    scs = [load_scenario("paper_experiment", base + [f"controller.kp={kp}"]) for kp in (1.0, 2.0)]
+    for sc, b in zip(scs, run_batch(scs, nthread=1)):
+        r = run_scenario(sc)
+        for c in ("u", "error", "friction_true"):
+            assert np.array_equal(r.traces[c], b.traces[c]), c
+    # stall at full voltage with the thermal model: the limit holds 10 A while R(T)*10 A < 48 V; once the hot
+    # winding's R(T) = R (1 + tc T) needs more than the supply, the current follows 48 V / R(T) through the
+    # winding's lag: per step (R, T held) i' = a i + (1 - a) 48/R(T), a = exp(-h/tau), tau = L/R (MuJoCo's cold one)
+    th = "plant.motors.thermal={resistance: 2.0, capacitance: 0.05, temperature_coefficient: 0.0039}"
+    sc = load_scenario("paper_simulation", ["plant.motors.drive=voltage", th])
+    built = build_model(sc, "motor_probe")
+    plant = Plant(built, sc)
+    m, d = plant.m, plant.d
+    ids = list(built.motor_ids)
+    temp = int(m.actuator_actadr[ids[0]])
+    a = np.exp(-m.opt.timestep * 1.1 / 3.3e-4)
+    seen, i_prev = [], 0.0
+    for _ in range(4000):
+        d.qvel[built.dof_reducer] = 0.0
+        d.ctrl[ids] = 48.0
+        d.ctrl[built.probe_actuator] = 0.0
+        r_hot = 1.1 * (1 + 0.0039 * d.act[temp])     # R at the temperature the step starts from
+        mujoco.mj_step(m, d)
+        seen.append((d.actuator_force[ids[0]] / 0.06, min(10.0, a * i_prev + (1 - a) * 48.0 / r_hot)))
+        i_prev = seen[-1][0]
+    i_got, i_exp = np.array(seen).T
+    np.testing.assert_allclose(i_got, i_exp, rtol=1e-9, atol=1e-9)
+    assert i_exp[0] == 10.0 and i_exp[-1] < 9.9        # both regimes visited
