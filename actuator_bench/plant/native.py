@@ -20,6 +20,12 @@ threads without the GIL, so a control period of ``substeps`` physics steps is ON
 :func:`actuator_bench.control.laws.stribeck_passive`; the C function is that law line for line (tested to
 agree to the last bit but one: libm's ``exp`` against numpy's).
 
+The same passive callback is the voltage drive's current limit (a chopper drive,
+:data:`NUMERIC_CHOPPER`; :mod:`actuator_bench.plant.drives`): it runs before MuJoCo computes the
+actuators, so it lowers each voltage-driven motor's ``ctrl`` (its terminal voltage) for the step to the
+bound that keeps the winding current within the limit, and the sensor callback puts the caller's
+command back after the step.
+
 A second callback (``mjcb_sensor``, for a user sensor) copies the forces MuJoCo computed in the
 first substep of a control period into ``userdata`` (layout :data:`USERDATA`), so the runner and
 the batch record the friction, backlash and motor torques computed from the state at t_k without
