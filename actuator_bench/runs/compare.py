@@ -41,7 +41,6 @@ from ..config.scenario import EXPERIMENT_KINDS, Scenario, with_kind
 from ..control.controllers import REGISTRY, ControllerContext, context_of
 from ..control.plugins import is_import_path, is_plugin_kind
 from ..errors import ScenarioError, did_you_mean
-from ..judge.analysis import jsonable, loop_margins
 from ..judge.metrics import ACCEPTABLE_TEXT, UNACCEPTABLE_TEXT
 from ..outputs.files import jsonable as _jsonable
 from .runner import RunResult, plan_run, run_plan
@@ -139,6 +138,8 @@ def compare(sc: Scenario, variants: Sequence[str],
 def compare_document(results: dict[str, RunResult], scenario_name: str, status: str = "ok") -> dict[str, Any]:
     """The content of ``compare.json``: scenario, status, ranking, every variant's metrics, kind and
     linear loop (null for a plug-in)."""
+    from ..judge.analysis import jsonable, loop_margins   # python-control: imported only where the margins are computed
+
     doc: dict[str, Any] = {"scenario": scenario_name, "status": status, "ranking": ranking(results),
                            "variants": {n: _jsonable(r.metrics) for n, r in results.items()}}
     for n, r in results.items():   # each variant's linear loop on the nominal rigid and contact two-mass model

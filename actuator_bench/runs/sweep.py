@@ -331,24 +331,23 @@ def _caller_assignment(assignment: str) -> str:
     return f"{key}={json.dumps(_caller_paths(copy.deepcopy(value)))}"
 
 
-def _run_dask(source: ScenarioSource, base: list[str], variants: list[list[str]], scheduler: str, chunk: int,
-              progress: Callable[[int, int], None] | None, stop: StopRequest | None = None) -> list[dict[str, Any]]:
+def dask_map(fn: Callable[..., Any], payloads: Sequence[tuple[Any, ...]], scheduler: str,
+             progress: Callable[[int, int], None] | None = None, stop: StopRequest | None = None) -> list[Any | None]:
+    """``fn(*payload)`` for each payload on the Dask cluster at ``scheduler``, results in payload order;
+    ``None`` for a payload that did not come back (a stop request cancels what is pending; chunks
+    already running finish on the workers, which stay busy until then). ``progress(done, total)`` in
+    payloads. The client connects while ``stop`` is polled (:func:`_connect`); no scheduler listening,
+    or no ``distributed`` installed, is bad input (ScenarioError)."""
     try:
         from distributed import Client, wait
     except ImportError:
         raise ScenarioError("--executor", "dask", "the optional dependency: pip install 'actuator-bench[dask]'") from None
-    # the workers get the scenario as written and every plug-in file path made absolute here: a relative path is
-    # the caller's (docs/api.md), whatever the workers' working directory is
-    src = _caller_paths(scenario_source(source))
-    base = [_caller_assignment(a) for a in base]
-    variants = [[_caller_assignment(a) for a in ov] for ov in variants]
-    chunks = [variants[i:i + chunk] for i in range(0, len(variants), chunk)]
+    parts: list[Any | None] = [None] * len(payloads)
     client = _connect(Client, scheduler, stop)
     if client is None:   # stopped while connecting: nothing ran
-        return [_interrupted() for c in chunks for _ in c]
-    parts: list[list[dict[str, Any]] | None] = [None] * len(chunks)
+        return parts
     try:
-        futures = [client.submit(run_chunk, src, base, c, pure=False) for c in chunks]
+        futures = [client.submit(fn, *p, pure=False) for p in payloads]
         index = {f.key: i for i, f in enumerate(futures)}
         pending = set(futures)
         done = 0
@@ -364,9 +363,25 @@ def _run_dask(source: ScenarioSource, base: list[str], variants: list[list[str]]
                 parts[index[fut.key]] = fut.result()
                 done += 1
                 if progress is not None:
-                    progress(done, len(chunks))
+                    progress(done, len(payloads))
     finally:
         client.close()
+    return parts
+
+
+def _run_dask(source: ScenarioSource, base: list[str], variants: list[list[str]], scheduler: str, chunk: int,
+              progress: Callable[[int, int], None] | None, stop: StopRequest | None = None) -> list[dict[str, Any]]:
+    try:
+        import distributed  # noqa: F401 - refused before anything else when missing
+    except ImportError:
+        raise ScenarioError("--executor", "dask", "the optional dependency: pip install 'actuator-bench[dask]'") from None
+    # the workers get the scenario as written and every plug-in file path made absolute here: a relative path is
+    # the caller's (docs/api.md), whatever the workers' working directory is
+    src = _caller_paths(scenario_source(source))
+    base = [_caller_assignment(a) for a in base]
+    variants = [[_caller_assignment(a) for a in ov] for ov in variants]
+    chunks = [variants[i:i + chunk] for i in range(0, len(variants), chunk)]
+    parts = dask_map(run_chunk, [(src, base, c) for c in chunks], scheduler, progress, stop)
     return [m for p, c in zip(parts, chunks, strict=True) for m in (p if p is not None else [_interrupted() for _ in c])]
 
 
