@@ -370,6 +370,20 @@ def _cpu_seconds() -> float:
     return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
 
+def validate(kinds: Sequence[str], tasks: Sequence[Task]) -> None:
+    """Every task valid for every kind and every plug-in built once (a bad one raises here, before
+    anything runs or anything is written)."""
+    if not tasks:
+        raise ScenarioError("--tasks", "", "at least one task")
+    for task in tasks:
+        sc = task.load()
+        for kind in kinds:
+            with_kind(sc, kind)
+    for kind in kinds:
+        if kind not in REGISTRY:
+            plan_run(with_kind(tasks[0].load(), kind))
+
+
 def run_suite(kinds: Sequence[str], tasks: Sequence[Task] = TASKS, *, executor: str = "local",
               scheduler: str | None = None, chunk: int = 64, nthread: int | None = None,
               progress: ProgressFn | None = None, stop: StopRequest | None = None) -> SuiteRun:
@@ -385,13 +399,7 @@ def run_suite(kinds: Sequence[str], tasks: Sequence[Task] = TASKS, *, executor: 
         kinds = [canonical_kind(k) if is_import_path(k) else k for k in kinds]
     labels = _labels(kinds)
     tasks = tuple(tasks)
-    for task in tasks:   # every task valid for every kind, every plug-in built, before anything runs
-        sc = task.load()
-        for kind in kinds:
-            with_kind(sc, kind)
-    for kind in kinds:
-        if kind not in REGISTRY:
-            plan_run(with_kind(tasks[0].load(), kind))
+    validate(kinds, tasks)
     jobs: list[Job] = [(task, kind) for kind in kinds for task in tasks]
     t0, c0 = _time.perf_counter(), _cpu_seconds()
     if executor == "local":
@@ -500,6 +508,8 @@ def suite_document(run: SuiteRun, load: tuple[float, float, float] | None = None
     results = results_table(run)
     names = [t.name for t in run.tasks]
     scores = score(results, names)
+    for label, s in scores.items():
+        s["worst_task"] = worst_task(results[label], names)
     order, why = ranking(scores)
     full = [t.name for t in TASKS]
     return _clean({
@@ -533,3 +543,20 @@ def worst_task(results: Mapping[str, Mapping[str, Any]], task_names: Sequence[st
 
     return max(done, key=badness)
 
+
+def format_scorecard(doc: Mapping[str, Any]) -> str:
+    """The scorecard printed on stdout: one row per kind in ranking order (the kinds not ranked after,
+    with why): its physically unacceptable tasks beside its geo-mean rms/pd over the acceptable ones."""
+    n = len(doc["tasks"])
+    rows = [f"suite {doc['version']}: {n} tasks in {len(doc['categories'])} categories"
+            + ("" if doc.get("complete") else " (a subset of the suite)")
+            + ("; INTERRUPTED" if doc.get("status") != "ok" else ""),
+            f"{'rank':>4}  {'kind':<18} {'physically unacceptable':>24}  {'geo-mean rms/pd (acceptable tasks)':>34}"]
+    for i, k in enumerate(doc["ranking"]):
+        s = doc["score"][k]
+        g = s["geo_mean_rms_vs_pd"]
+        rows.append(f"{i + 1:>4}  {k:<18} {str(s['unacceptable']) + ' of ' + str(n):>24}  "
+                    f"{'-' if g is None else f'{g:.3g}':>34}")
+    for k, why in doc["not_ranked"].items():
+        rows.append(f"{'-':>4}  {k:<18} not ranked: {why}")
+    return "\n".join(rows)
