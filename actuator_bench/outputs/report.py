@@ -32,6 +32,7 @@ import base64
 import html
 import io
 import math
+import textwrap
 from collections.abc import Mapping
 from typing import Any
 
@@ -125,8 +126,7 @@ def heatmap_figure(doc: Mapping[str, Any]) -> Any:
     with matplotlib.rc_context(_RC):
         fig = _new_figure(max(6.0, 0.55 * len(tasks) + 2.5), max(2.5, 0.38 * len(kinds) + 2.2))
         ax = fig.add_subplot(1, 1, 1)
-        cmap = matplotlib.colormaps["RdBu_r"].copy()
-        cmap.set_bad("0.85")
+        cmap = matplotlib.colormaps["RdBu_r"].with_extremes(bad="0.85")
         im = ax.imshow(np.ma.masked_invalid(z), cmap=cmap, vmin=-lim, vmax=lim, aspect="auto")
         for i, k in enumerate(kinds):
             for j, t in enumerate(tasks):
@@ -135,14 +135,14 @@ def heatmap_figure(doc: Mapping[str, Any]) -> Any:
                 if state == "cut":
                     ax.text(j, i, "cut", ha="center", va="center", fontsize=6, color="0.3")
                     continue
-                ax.text(j, i, _fmt(cell.get("rms_vs_pd"), 2), ha="center", va="center", fontsize=6,
-                        color="white" if np.isfinite(z[i, j]) and abs(z[i, j]) > 0.6 * lim else "black")
+                ax.text(j, i, _fmt(cell.get("rms_vs_pd"), 2), ha="center", va="center", fontsize=6, zorder=3,
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
                 if state == "unacceptable":
-                    ax.plot([j - 0.45, j + 0.45], [i - 0.45, i + 0.45], color="k", lw=0.9)
-                    ax.plot([j - 0.45, j + 0.45], [i + 0.45, i - 0.45], color="k", lw=0.9)
+                    ax.plot([j - 0.45, j + 0.45], [i - 0.45, i + 0.45], color="0.15", lw=0.7, alpha=0.7)
+                    ax.plot([j - 0.45, j + 0.45], [i + 0.45, i - 0.45], color="0.15", lw=0.7, alpha=0.7)
         ax.set_xticks(range(len(tasks)), tasks, rotation=60, ha="right")
         ax.set_yticks(range(len(kinds)), kinds)
-        ax.set_title("rms_error / pd's per task (crossed: physically unacceptable; grey: cut short or no pd run)")
+        ax.set_title("rms_error / pd's per task\n(crossed: physically unacceptable; grey: cut short or no pd run)")
         fig.colorbar(im, ax=ax, label="log10(rms_error / pd's) [-]", shrink=0.9)
     return fig
 
@@ -180,8 +180,8 @@ def worst_figure(doc: Mapping[str, Any], kind: str, task: str, traces: Mapping[s
         axs[1].set_xlabel("time t [s]")
         verdict = "physically acceptable" if cell.get("acceptable") else "physically UNACCEPTABLE"
         why = "; ".join(str(v) for v in cell.get("violations") or [])
-        fig.suptitle(f"{kind}: worst task {task} (rms/pd {_fmt(cell.get('rms_vs_pd'))}, {verdict}"
-                     + (f": {why}" if why else "") + ")", fontsize=8)
+        title = f"{kind}: worst task {task} (rms/pd {_fmt(cell.get('rms_vs_pd'))}, {verdict})" + (f": {why}" if why else "")
+        fig.suptitle("\n".join(textwrap.wrap(title, 120)[:3]), fontsize=8)
     return fig
 
 
