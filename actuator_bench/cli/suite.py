@@ -60,7 +60,8 @@ def handle(args: argparse.Namespace) -> int:
         if args.scheduler is None:
             raise ScenarioError("--scheduler", None, "the address of a Dask scheduler with --executor dask, e.g. tcp://127.0.0.1:8786")
         if args.threads is not None:
-            raise ScenarioError("--threads", args.threads, "no --threads with --executor dask (each worker's batch uses its own CPUs)")
+            raise ScenarioError("--threads", args.threads,
+                                "no --threads with --executor dask (each worker's batch uses its own CPUs)")
     else:
         for flag, value in (("--scheduler", args.scheduler), ("--chunk", args.chunk)):
             if value is not None:

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from .figures.common import DPI, _RC, _new_figure
+from .figures.common import _RC, DPI, _new_figure
 
 #: the figure ids of the page, in the order they appear (one ``worst_<kind>`` per kind after them)
 FIGURE_IDS = ("score", "heatmap")

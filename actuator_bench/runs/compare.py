@@ -138,7 +138,7 @@ def compare(sc: Scenario, variants: Sequence[str],
 def compare_document(results: dict[str, RunResult], scenario_name: str, status: str = "ok") -> dict[str, Any]:
     """The content of ``compare.json``: scenario, status, ranking, every variant's metrics, kind and
     linear loop (null for a plug-in)."""
-    from ..judge.analysis import jsonable, loop_margins   # python-control: imported only where the margins are computed
+    from ..judge.analysis import jsonable, loop_margins  # python-control: imported only where the margins are computed
 
     doc: dict[str, Any] = {"scenario": scenario_name, "status": status, "ranking": ranking(results),
                            "variants": {n: _jsonable(r.metrics) for n, r in results.items()}}
