@@ -289,3 +289,55 @@ def report_html(doc: Mapping[str, Any], traces: Mapping[str, Mapping[str, Mappin
     return ("<!DOCTYPE html>\n<html lang=en><head><meta charset='utf-8'>"
             f"<title>actuator-bench suite {_e(doc['version'])}</title><style>{_CSS}</style></head>"
             f"<body>{body}</body></html>\n")
+
+
+# ------------------------------------------------------------------------------------------------ Markdown
+
+#: the lines between which ``scripts/suite_table.py --write`` replaces the tables of docs/suite.md
+MARKDOWN_BEGIN = "<!-- suite-table:begin (scripts/suite_table.py writes what follows, up to the end marker) -->"
+MARKDOWN_END = "<!-- suite-table:end -->"
+
+
+def markdown_tables(doc: Mapping[str, Any]) -> str:
+    """The scorecard of ``doc`` (suite.json's content) as Markdown: the ranking (the unacceptable count
+    beside the geo-mean, never merged), every cell's rms/pd (a physically unacceptable one marked
+    ``✗``, a cut one ``cut``), and the timing with the machine's CPUs and load."""
+    n = len(doc["tasks"])
+    lines = [f"Suite {doc['version']}, {n} tasks in {len(doc['categories'])} categories, status {doc['status']}"
+             + ("" if doc.get("complete") else " (a subset of the tasks)") + ".", "",
+             "| rank | kind | physically unacceptable in | geo-mean rms/pd over the acceptable tasks | unacceptable tasks |",
+             "|---:|---|---:|---:|---|"]
+    for i, k in enumerate(doc["ranking"]):
+        s = doc["score"][k]
+        lines.append(f"| {i + 1} | `{k}` | {s['unacceptable']} of {n} | {_fmt(s['geo_mean_rms_vs_pd'])} | "
+                     f"{', '.join(s['unacceptable_tasks']) or '-'} |")
+    for k, why in doc["not_ranked"].items():
+        lines.append(f"| - | `{k}` | not ranked: {why} | | |")
+    tasks = [t["name"] for t in doc["tasks"]]
+    lines += ["", "rms_error / pd's rms_error per task (✗: physically unacceptable, its number is no score):", "",
+              "| kind | " + " | ".join(tasks) + " |", "|---|" + "---:|" * len(tasks)]
+    for k in _order(doc):
+        cells = []
+        for t in tasks:
+            c = doc["results"][k][t]
+            state = _cell_state(c)
+            cells.append("cut" if state == "cut" else _fmt(c.get("rms_vs_pd"), 2) + (" ✗" if state == "unacceptable" else ""))
+        lines.append(f"| `{k}` | " + " | ".join(cells) + " |")
+    lines += ["", "The tasks (`actuator-bench run BASE --set ... --set controller.kind=K` reproduces a cell: "
+              "suite.json's `tasks[].command`):", "", "| task | category | base | what it tests |", "|---|---|---|---|"]
+    lines += [f"| `{t['name']}` | {t['category']} | {t['scenario']} | {t['description']} |" for t in doc["tasks"]]
+    tm = doc.get("timing", {})
+    load = tm.get("load_average")
+    lines += ["", f"Wall time {_fmt(tm.get('wall_s'), 4)} s, CPU time {_fmt(tm.get('cpu_s'), 4)} s, {tm.get('cpus')} CPUs, "
+              f"executor {tm.get('executor')}" + (f", load average (1, 5, 15 min) at the end {', '.join(f'{x:.1f}' for x in load)}"
+                                                  if load else "") + "."]
+    return "\n".join(lines)
+
+
+def replace_markdown_block(page: str, block: str) -> str:
+    """``page`` with the text between :data:`MARKDOWN_BEGIN` and :data:`MARKDOWN_END` replaced by ``block``
+    (ValueError when the markers are missing)."""
+    i, j = page.find(MARKDOWN_BEGIN), page.find(MARKDOWN_END)
+    if i < 0 or j < i:
+        raise ValueError(f"no {MARKDOWN_BEGIN!r} ... {MARKDOWN_END!r} block in the page")
+    return page[:i + len(MARKDOWN_BEGIN)] + "\n\n" + block.strip("\n") + "\n\n" + page[j:]

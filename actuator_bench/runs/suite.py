@@ -419,6 +419,8 @@ def run_suite(kinds: Sequence[str], tasks: Sequence[Task] = TASKS, *, executor: 
     else:
         raise ScenarioError("--executor", executor, "local or dask")
     wall, cpu = _time.perf_counter() - t0, _cpu_seconds() - c0
+    if executor == "dask":   # the workers' CPU time is not this process's: not measured here
+        cpu = math.nan
     table: dict[str, dict[str, Cell]] = {label: {} for label in labels}
     for (task, kind), cell in zip(jobs, cells):
         table[labels[kinds.index(kind)]][task.name] = cell
