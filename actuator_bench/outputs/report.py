@@ -88,6 +88,7 @@ def score_figure(doc: Mapping[str, Any]) -> Any:
         fig = _new_figure(6.4, 4.0)
         ax = fig.add_subplot(1, 1, 1)
         ranked = set(doc.get("ranking", []))
+        placed: list[tuple[float, float]] = []   # (x, log10 y) of the labels so far: a close one is moved down
         for k in kinds:
             s = doc["score"][k]
             g = s.get("geo_mean_rms_vs_pd")
@@ -96,8 +97,10 @@ def score_figure(doc: Mapping[str, Any]) -> Any:
             x = s["unacceptable"]
             style = {"color": "C0"} if k in ranked else {"facecolors": "none", "edgecolors": "C3"}
             ax.scatter([x], [g], s=30, **style)
+            near = sum(1 for px, py in placed if px == x and abs(py - math.log10(g)) < 0.06)
+            placed.append((x, math.log10(g)))
             ax.annotate(k + ("" if k in ranked else " (not ranked)"), (x, g), textcoords="offset points",
-                        xytext=(4, 3), fontsize=7)
+                        xytext=(4, 3 - 9 * near), fontsize=7)
         ax.set_yscale("log")
         n = max((doc["score"][k]["tasks"] for k in kinds), default=0)
         ax.set_xlim(-0.5, n + 0.5)
@@ -328,9 +331,9 @@ def markdown_tables(doc: Mapping[str, Any]) -> str:
     lines += [f"| `{t['name']}` | {t['category']} | {t['scenario']} | {t['description']} |" for t in doc["tasks"]]
     tm = doc.get("timing", {})
     load = tm.get("load_average")
+    at_end = f", load average (1, 5, 15 min) at the end {', '.join(f'{x:.1f}' for x in load)}" if load else ""
     lines += ["", f"Wall time {_fmt(tm.get('wall_s'), 4)} s, CPU time {_fmt(tm.get('cpu_s'), 4)} s, {tm.get('cpus')} CPUs, "
-              f"executor {tm.get('executor')}" + (f", load average (1, 5, 15 min) at the end {', '.join(f'{x:.1f}' for x in load)}"
-                                                  if load else "") + "."]
+              f"executor {tm.get('executor')}{at_end}."]
     return "\n".join(lines)
 
 
