@@ -12,8 +12,8 @@ script is ``actuator_bench.cli:entry``.
 * :mod:`.argparsing` - the parser class (a usage error is one line, exit 2, with a did-you-mean);
 * :mod:`.common`, :mod:`.live`, :mod:`.progress` - what the handlers share: the scenario, ``--set``
   refusals, the stop lines; ``--rerun``'s sinks; the one progress reporter;
-* one module per command: :mod:`.run`, :mod:`.compare`, :mod:`.sweep`, :mod:`.analyze`, :mod:`.figures`,
-  :mod:`.identify`, :mod:`.probe`, :mod:`.check`, :mod:`.bench` (``register``: its sub-parser;
+* one module per command: :mod:`.run`, :mod:`.compare`, :mod:`.sweep`, :mod:`.suite`, :mod:`.analyze`,
+  :mod:`.figures`, :mod:`.identify`, :mod:`.probe`, :mod:`.check`, :mod:`.bench` (``register``: its sub-parser;
   ``handle``: the command).
 
 Examples::
@@ -22,6 +22,7 @@ Examples::
     actuator-bench run my.yaml --set plant.backlash.half_width=0.02 --set controller.kp=20
     actuator-bench compare paper_simulation --variants pd,paper --out runs/cmp
     actuator-bench run paper_simulation --set controller.kind=my_ctrl.py:Mine --set controller.params.gain=3
+    actuator-bench suite --kinds pd,pid_ff,dob --out runs/suite
     actuator-bench probe friction paper_simulation --out runs/probe
     actuator-bench probe backlash paper_simulation --out runs/probe
     actuator-bench probe motor paper_simulation --set plant.motors.drive=voltage

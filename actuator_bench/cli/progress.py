@@ -1,4 +1,4 @@
-"""The one progress reporter of the long commands (``run``, ``compare``, ``sweep``, ``identify``,
+"""The one progress reporter of the long commands (``run``, ``compare``, ``sweep``, ``suite``, ``identify``,
 ``check``, ``probe``): a bar with the elapsed time and an ETA on a terminal, a short line at a modest
 interval off it (CI logs, notebooks, ``2> file``), nothing with ``--quiet``.
 
