@@ -189,7 +189,7 @@ def test_bad_input_is_refused_in_one_line_and_nothing_is_written(tmp_path, cli_i
 
 
 def test_the_default_kinds_are_the_built_in_non_experiment_kinds_with_pd_first():
-    from actuator_bench.config.scenario import EXPERIMENT_KINDS
+    from actuator_bench.control.registry import EXPERIMENT_KINDS
     from actuator_bench.runs.suite import parse_kinds
 
     kinds = parse_kinds(None)

@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 
-from ..config.scenario import EXPERIMENT_KINDS, Scenario, load_scenario, with_kind
-from ..control.controllers import REGISTRY
+from ..config.scenario import Scenario, load_scenario, with_kind
 from ..control.plugins import canonical_kind, is_import_path
+from ..control.registry import REGISTRY, compared_kinds
 from ..errors import ScenarioError, did_you_mean
 from .batch import group_key, run_batch
 from .runner import ProgressFn, plan_run, run_scenario
@@ -168,7 +168,7 @@ CATEGORIES: tuple[str, ...] = tuple(dict.fromkeys(t.category for t in TASKS))
 def builtin_kinds() -> tuple[str, ...]:
     """The built-in controller kinds (every registered kind but the experiment kinds, which do not track
     the reference): the suite's default. The one place the suite looks them up."""
-    return tuple(k for k in REGISTRY if k not in EXPERIMENT_KINDS)
+    return tuple(compared_kinds())
 
 
 def select_tasks(names: str | None, tasks: Sequence[Task] = TASKS) -> tuple[Task, ...]:
