@@ -171,8 +171,9 @@ def worst_figure(doc: Mapping[str, Any], kind: str, task: str, traces: Mapping[s
         axs = fig.subplots(2, 1, sharex=True)
         for ax, name, unit in ((axs[0], "error", "tracking error [rad]"), (axs[1], "u", "command u [N*m]")):
             drawn = False
-            if kind != "pd" and "pd" in traces:
-                drawn |= _band(ax, traces["pd"], name, "pd", "0.6")
+            base = doc["baseline"]
+            if kind != base and base in traces:
+                drawn |= _band(ax, traces[base], name, base, "0.6")
             drawn |= _band(ax, traces.get(kind, {}), name, kind, "C0" if cell.get("acceptable") else "C3")
             ax.set_ylabel(unit)
             ax.grid(True, alpha=0.3)
@@ -267,7 +268,7 @@ def report_html(doc: Mapping[str, Any], traces: Mapping[str, Mapping[str, Mappin
         t = doc["score"][k].get("worst_task")
         if t is None:
             continue
-        per = {label: traces.get(label, {}).get(t, {}) for label in ("pd", k)}
+        per = {label: traces.get(label, {}).get(t, {}) for label in (doc["baseline"], k)}
         figs.append(_figure(f"worst_{k}", png_data_uri(worst_figure(doc, k, t, per)),
                             f"{k}: its worst task, {t} (a physically unacceptable one first, else its largest "
                             f"rms/pd), with pd's run of the same task in grey; min/max per bin of the traces."))

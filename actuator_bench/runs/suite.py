@@ -43,7 +43,7 @@ import numpy as np
 
 from ..config.scenario import Scenario, load_scenario, with_kind
 from ..control.plugins import canonical_kind, is_import_path
-from ..control.registry import REGISTRY, compared_kinds
+from ..control.registry import DEFAULT_KIND, REGISTRY, compared_kinds
 from ..errors import ScenarioError, did_you_mean
 from .batch import group_key, run_batch
 from .runner import ProgressFn, plan_run, run_scenario
@@ -52,6 +52,9 @@ from .stop import StopRequest
 #: the suite's version: bumped whenever a task is added, removed or changed (scores of two versions are
 #: not comparable)
 SUITE_VERSION = "1.0"
+
+#: the kind every other is scored against (``rms_vs_pd``): the plain PD law, the registry's first kind
+BASELINE: str = DEFAULT_KIND
 
 #: how the ranking sorts (written into suite.json)
 RANKING_RULE = ("kinds sorted by their count of physically unacceptable tasks (fewest first), then by the geo-mean "
@@ -212,7 +215,7 @@ def parse_kinds(text: str | None, plugins: Sequence[str] = ()) -> list[str]:
     names += list(plugins)
     if len(set(names)) != len(names):
         raise ScenarioError("--kinds/--controller", ",".join(names), "each kind once")
-    return ["pd"] + [n for n in names if n != "pd"]
+    return [BASELINE] + [n for n in names if n != BASELINE]
 
 
 def geo_mean(values: Sequence[float]) -> float:
@@ -394,7 +397,7 @@ def run_suite(kinds: Sequence[str], tasks: Sequence[Task] = TASKS, *, executor: 
     chunks of ``chunk``); once ``stop`` is requested, what was not finished is ``interrupted`` (never
     ranked: :func:`suite_document`)."""
     stop = stop if stop is not None else StopRequest()
-    kinds = ["pd"] + [k for k in kinds if k != "pd"]
+    kinds = [BASELINE] + [k for k in kinds if k != BASELINE]
     if executor == "dask":   # plug-in file paths are the caller's: absolute before they travel
         kinds = [canonical_kind(k) if is_import_path(k) else k for k in kinds]
     labels = _labels(kinds)
@@ -452,7 +455,7 @@ def results_table(run: SuiteRun) -> dict[str, dict[str, dict[str, Any]]]:
     """``results[label][task]``: the cell's metrics (:data:`RESULT_KEYS`) and ``rms_vs_pd`` = its
     rms_error / pd's on the same task (null unless both finished; pd's own is exactly 1);
     ``acceptable`` null for a cell cut short (no verdict: the part that ran is no run)."""
-    pd = run.cells["pd"]
+    pd = run.cells[BASELINE]
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for label, per in run.cells.items():
         out[label] = {}
@@ -522,6 +525,7 @@ def suite_document(run: SuiteRun, load: tuple[float, float, float] | None = None
                    "description": t.description, "command": t.command()} for t in run.tasks],
         "categories": list(dict.fromkeys(t.category for t in run.tasks)),
         "kinds": dict(run.kinds),
+        "baseline": BASELINE,
         "results": results,
         "score": scores,
         "ranking": order,
