@@ -446,3 +446,12 @@ def test_replay_nominal_sets_the_plant_from_an_identified_model(tmp_path):
     with pytest.raises(ScenarioError, match="identified.json"):
         replay("emps", tmp_path / "r.npz", tmp_path / "c", nominal=str(tmp_path / "bad.json"))
     assert not (tmp_path / "c").exists()
+
+
+def test_an_offset_that_would_blow_up_the_physics_is_refused_in_one_line():
+    """|offset|/I past 1e-3 x mjMAXVAL (1e7 rad/s^2) is refused; the inertia is the reducer side with play, the whole
+    axis without."""
+    with pytest.raises(ScenarioError, match="plant.offset"):
+        load_scenario("paper_simulation", ["plant.offset=2.3e6"])          # 0.223 kg*m^2: bound 2.23e6 N*m
+    load_scenario("paper_simulation", ["plant.offset=2.2e6"])
+    load_scenario("emps", ["plant.offset=9.0e8"])                          # 95.1 kg: bound 9.5e8 N

@@ -291,6 +291,21 @@ LUGRE_STEP_RHO_MAX = 3.2
 _ONE_PASS_INTEGRATORS = ("implicitfast", "implicit", "euler", "discrete")
 
 
+#: the largest acceleration plant.offset alone may give the inertia it acts on [rad/s^2]: 1e-3 x mjMAXVAL, so
+#: that the other torques of a period (drive, friction, the play's spring) cannot carry it past mjMAXVAL
+OFFSET_ACCELERATION_MAX = 1e-3 * MJ_MAXVAL
+
+
+def _validate_offset(p: PlantConfig) -> None:
+    """``plant.offset`` alone must not accelerate the axis past :data:`OFFSET_ACCELERATION_MAX` [rad/s^2] (it acts on
+    the reducer side, and on the load too when there is no play)."""
+    inertia = p.reducer_side_inertia + (0.0 if p.backlash.enabled else p.load_inertia)
+    if _too_big(abs(p.offset) / inertia, OFFSET_ACCELERATION_MAX):
+        raise ScenarioError("plant.offset", p.offset, f"|offset| <= {OFFSET_ACCELERATION_MAX * inertia:.4g} N*m (alone it "
+                            f"would accelerate the inertia it acts on, {inertia:.4g} kg*m^2, beyond "
+                            f"{OFFSET_ACCELERATION_MAX:g} rad/s^2, 1e-3 x MuJoCo's mjMAXVAL)")
+
+
 def _validate_rigid(p: PlantConfig) -> None:
     """Without play (``plant.backlash.enabled: false``) the other backlash keys act on nothing: refused unless at their
     defaults."""
@@ -528,6 +543,7 @@ def validate_cross(sc: Scenario) -> Scenario:
     p = sc.plant
     i_red = p.reducer_side_inertia
     _validate_rigid(p)
+    _validate_offset(p)
     i_eff = i_red * p.load_inertia / (i_red + p.load_inertia)   # the two inertias against each other
     k_max = (BACKLASH_OMEGA_DT_MAX / sim.timestep) * (BACKLASH_OMEGA_DT_MAX / sim.timestep) * i_eff  # inf, not OverflowError
     if p.backlash.enabled and p.backlash.stiffness > k_max:
