@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 from . import plugins
 from .base import BuiltIn, Controller, ControllerContext, ControllerKeys, Kind, Tunable
-from .kinds import backlash_inverse, dob, eq42, friedland_park, identification, lugre, pd, pid
+from .kinds import backlash_inverse, backlash_servo, dob, eq42, friedland_park, identification, lugre, pd, pid
 
 __all__ = ["REGISTRY", "BUILT_IN", "DEFAULT_KIND", "CONTROLLER_KINDS", "EXPERIMENT_KINDS", "ControllerConfig",
            "register", "unregister", "kind_of", "compared_kinds", "build_controller", "controller_config_type",
@@ -55,6 +55,7 @@ BUILT_IN: tuple[Kind, ...] = (
     friedland_park.FRIEDLAND_PARK_KIND,
     dob.DOB_KIND,
     backlash_inverse.BACKLASH_INVERSE_KIND,
+    backlash_servo.BACKLASH_SERVO_KIND,
     identification.IDENTIFICATION_KIND,
 )
 #: the kind a scenario runs when it names none (``controller.kind``'s default), the baseline of compare's ratios
