@@ -21,6 +21,7 @@ SIGNALS = {"pd": (), "pd_equiv": (), "pid": (), "coulomb_ff": ("friction_hat",),
            "paper": SIGNAL_NAMES, "paper_smooth": SIGNAL_NAMES, "paper_smooth_w": SIGNAL_NAMES,
            "lugre": ("friction_hat", "z_hat"), "friedland_park": ("friction_hat", "coulomb_hat"),
            "dob": ("disturbance_hat",), "backlash_inverse": ("gap_reference",),
+           "backlash_servo": ("c_star", "p_star", "anchor", "integral", "load_velocity_hat", "c_noise"),
            "identification": ("reducer_reference", "reducer_velocity_reference")}
 
 

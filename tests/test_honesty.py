@@ -64,8 +64,7 @@ def replay(sc: Scenario, ctx: ControllerContext, theta_load: np.ndarray, theta_m
     return u, sig
 
 
-@pytest.mark.parametrize("kind", ["pd", "paper", "paper_smooth", "coulomb_ff", "pid_ff", "pd_equiv", "lugre",
-                                  "friedland_park", "dob", "backlash_inverse"])
+@pytest.mark.parametrize("kind", sorted(REGISTRY))   # every registered kind: a new one is covered when registered
 def test_plant_values_poisoned_after_the_nominal_is_fixed_give_bit_identical_commands(kind: str) -> None:
     sc = load_scenario("paper_experiment", ["sim.duration=0.6", "metrics.settle=0", f"controller.kind={kind}"])
     res = run_scenario(sc)
@@ -218,10 +217,15 @@ def _all_controller_keys() -> list[str]:
     return sorted(keys - {"controller.kind"})
 
 
-#: an experiment kind's own keys, shortened so that each of its phases runs within the window (and the window)
+#: a kind's own settings for the test below: an experiment's keys shortened so that each of its phases runs within
+#: the window (and the window), or a setting under which a key is read in this scenario
 SHORT = {"identification": (["controller.identification.levels=2", "controller.identification.plateau_time=0.2",
                              "controller.identification.ramp_time=0.1", "controller.identification.gap_time=0.3",
-                             "controller.identification.gap_frequency=10"], 2.9)}
+                             "controller.identification.gap_frequency=10"], 2.9),
+         # the flank switch's width at rest is felt at the reversals only where C* (~130 N*m there) does not saturate
+         # the tanh; the bench encoders' noise of C* (~0.01 N*m) widens the switch only under a tighter chatter budget
+         "backlash_servo": (["controller.backlash_servo.width_rest=50", "controller.backlash_servo.chatter_budget=0.001"],
+                            1.2)}
 
 
 @pytest.mark.parametrize("kind", CONTROLLER_KINDS)
@@ -231,7 +235,7 @@ def test_each_kind_reads_the_keys_it_declares_and_no_other(kind: str) -> None:
     own, duration = SHORT.get(kind, ([], 1.2))
     sc = load_scenario("paper_experiment", [f"sim.duration={duration}", "metrics.settle=0", f"controller.kind={kind}",
                                             "reference.frequency=1.0", "reference.amplitude=0.3", *own]
-                       + ([] if kind.startswith("pid") or kind in SHORT else
+                       + ([] if kind.startswith("pid") or kind in SHORT or "kp" not in REGISTRY[kind].reads else
                           ["controller.kp=200", "controller.kd=20", "controller.gains_referred_to=output"]))
     tr = run_scenario(sc).traces
     ctx = context_of(sc)
