@@ -11,6 +11,7 @@ module                  kinds
 :mod:`.friedland_park`  ``friedland_park``
 :mod:`.dob`             ``dob``
 :mod:`.backlash_inverse` ``backlash_inverse``
+:mod:`.backlash_servo`   ``backlash_servo`` (the backlash-aware dual-encoder servo of issue 21)
 :mod:`.identification`  ``identification`` (the experiment of ``actuator-bench identify``)
 ======================  ===========================================================================
 
