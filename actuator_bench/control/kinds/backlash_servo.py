@@ -1,4 +1,4 @@
-"""The backlash-aware dual-encoder servo (dead-zone inverse + collocated motor servo + speed-gated integral): kind ``backlash_servo``.
+"""The backlash-aware dual-encoder servo (dead-zone inverse + collocated servo + speed-gated integral): kind ``backlash_servo``.
 
 A compensator that is stiff and precise without hunting against the reducer's stiction and the play
 (issue 21, item 5; mechanism, derivation of the gains and the measured evidence: docs/compensators.md).
