@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ...errors import ScenarioError
 from ...fields import param
 from ..base import BuiltIn, ControllerContext, Kind, LinearLaw, Term, Tunable
 from ..laws import dead_zone_inverse
@@ -198,7 +199,7 @@ class BacklashServo(BuiltIn):
         self.n_c = op.where(self.n_c >= 2.0, 2.0, self.n_c + 1.0)
         self.c_noise = c_noise
         self.cref_prev = cref
-        self.started = 1.0 + 0.0 * self.started
+        self.started = self.started * 0.0 + 1.0   # (an array stays an array in a batch)
         self.integral = integral
         self.c_star, self.p_star, self.anchor, self.u = c, ps, b, u
         return u
@@ -232,6 +233,14 @@ def _linear(ctx: ControllerContext) -> LinearLaw:
     return LinearLaw((Term("y", kp), Term("v", kd)), {"kp": kp, "kd": kd}, ("Kp", "Kd*v"), _LEFT_OUT, covered=False)
 
 
+def _check(ctx: ControllerContext) -> None:
+    """The default gate speed is the nominal Stribeck velocity 1/beta: it needs beta > 0 (or a gate_speed set)."""
+    if ctx.section(BacklashServoGains).gate_speed is None and not ctx.nominal.friction.stribeck > 0:
+        raise ScenarioError("nominal.friction.stribeck", ctx.nominal.friction.stribeck,
+                            "> 0 s/rad for backlash_servo's default gate speed 1/beta, or set "
+                            "controller.backlash_servo.gate_speed")
+
+
 _NAME = "backlash_servo"
 _FIELDS = tuple(BacklashServoGains.__dataclass_fields__)
 
@@ -243,7 +252,7 @@ _TUNABLE = (Tunable(f"{_NAME}.load_hz", 0.2, 5.0, True), Tunable(f"{_NAME}.motor
 BACKLASH_SERVO_KIND = Kind(
     name=_NAME, controller=BacklashServo, family="compensator", sections=((_NAME, BacklashServoGains),),
     reads=tuple(f"{_NAME}.{n}" for n in _FIELDS),
-    linear=_linear, tunable=_TUNABLE,
+    linear=_linear, check=_check, tunable=_TUNABLE,
     law="backlash-aware dual-encoder servo: C* for the frictionless load (observer gated by the measured contact), the "
         "smooth dead-zone inverse places the reducer, a 20 Hz collocated servo on the motor encoder puts it there "
         "(anchored to the load estimate at rest), integral only above the Stribeck velocity")
