@@ -161,3 +161,14 @@ def test_analyze_says_its_linear_model_does_not_cover_it() -> None:
     res = analyze(load_scenario("paper_simulation", [f"controller.kind={KIND}"]))
     check = [c for c in res["nominal"]["checks"] if c["name"] == "linear model covers the controller"]
     assert check and not check[0]["ok"] and "motor encoder" in check[0]["detail"]
+
+
+def test_a_zero_nominal_stribeck_coefficient_needs_a_gate_speed() -> None:
+    from actuator_bench.errors import ScenarioError
+
+    with pytest.raises(ScenarioError) as ei:
+        load_scenario("paper_simulation", [f"controller.kind={KIND}", "nominal.friction.stribeck=0"])
+    assert ei.value.key == "nominal.friction.stribeck" and "gate_speed" in str(ei.value) and "\n" not in str(ei.value)
+    c = make_controller(load_scenario("paper_simulation", [f"controller.kind={KIND}", "nominal.friction.stribeck=0",
+                                                           f"controller.{KIND}.gate_speed=0.2"]))
+    assert c.v_gate == 0.2

@@ -24,7 +24,7 @@ __all__ = ["BacklashServoGains", "BacklashServo", "smooth_tustin_friction", "BAC
 @dataclass(frozen=True)
 class BacklashServoGains:
     """The backlash-aware dual-encoder servo (kind ``backlash_servo``): every gain derived from the nominal model
-    unless set; the design constants as measured on the task suite (docs/compensators.md)."""
+    unless set; the design constants chosen on the task suite (docs/compensators.md)."""
 
     load_hz: float | None = param(None, "Hz", "f_l of the load loop on the nominal load inertia J2: Kp = J2*w_l^2, "
                                               "Kd = 2*zeta_l*J2*w_l, w_l = 2*pi*f_l; null = a quarter of the nominal "
