@@ -172,3 +172,6 @@ def test_a_zero_nominal_stribeck_coefficient_needs_a_gate_speed() -> None:
     c = make_controller(load_scenario("paper_simulation", [f"controller.kind={KIND}", "nominal.friction.stribeck=0",
                                                            f"controller.{KIND}.gate_speed=0.2"]))
     assert c.v_gate == 0.2
+    with pytest.raises(ScenarioError) as ei:
+        load_scenario("paper_simulation", [f"controller.kind={KIND}", f"controller.{KIND}.leak_tau=1e-4"])
+    assert ei.value.key == f"controller.{KIND}.leak_tau" and "control period" in str(ei.value)

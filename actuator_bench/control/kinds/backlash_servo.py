@@ -29,17 +29,18 @@ class BacklashServoGains:
     load_hz: float | None = param(None, "Hz", "f_l of the load loop on the nominal load inertia J2: Kp = J2*w_l^2, "
                                               "Kd = 2*zeta_l*J2*w_l, w_l = 2*pi*f_l; null = a quarter of the nominal "
                                               "anti-resonance sqrt(K/J2)/(2*pi)", gt=0, le=1000, optional=True)
-    load_zeta: float = param(1.0, "-", "zeta_l, damping ratio of the load loop", gt=0, le=10)
+    load_zeta: float = param(1.0, "-", "zeta_l, damping ratio of the load loop", ge=0.01, le=10)
     motor_hz: float = param(20.0, "Hz", "f_m of the collocated servo on the nominal reducer-side inertia J1: "
-                                        "k1 = J1*w_m^2, k2 = 2*zeta_m*J1*w_m", gt=0, le=200)
-    motor_zeta: float = param(0.7, "-", "zeta_m, damping ratio of the collocated servo", gt=0, le=10)
+                                        "k1 = J1*w_m^2, k2 = 2*zeta_m*J1*w_m", ge=0.1, le=200)
+    motor_zeta: float = param(0.7, "-", "zeta_m, damping ratio of the collocated servo", ge=0.01, le=10)
     ki_ratio: float = param(0.3, "-", "the motor loop's integral gain Ki = ki_ratio*k1*w_l (0: no integral)", ge=0,
                             le=10)
     gate_speed: float | None = param(None, "rad/s", "v_g: the integral integrates only while |omega_ref| > v_g/2 (fully "
                                                     "above v_g) and the reducer is anchored to the load estimate below "
-                                                    "v_g; null = the nominal Stribeck velocity 1/beta", gt=0, le=100,
+                                                    "v_g; null = the nominal Stribeck velocity 1/beta", ge=1e-6, le=100,
                                      optional=True)
-    leak_tau: float = param(0.2, "s", "time constant of the integral's leak while gated off", gt=0, le=100)
+    leak_tau: float = param(0.2, "s", "time constant of the integral's leak while gated off (>= the control period)", gt=0,
+                            le=100)
     width_rest: float = param(2.0, "N*m", "width of the flank switch tanh(C*/w) with the reference at rest", gt=0,
                               le=1000)
     width_move: float = param(0.5, "N*m", "width of the flank switch while tracking (blended with the anchor weight)",
@@ -50,10 +51,10 @@ class BacklashServoGains:
                                                   "loop's w_l", gt=0, le=200, optional=True)
     chatter_budget: float = param(0.015, "-", "the flank switch is widened until k1*j0/w x the measured noise of C* "
                                               "stays below this fraction of the drive limit (0: off)", ge=0, le=1)
-    noise_tau: float = param(0.5, "s", "averaging time of the noise estimate of C* (mean |second difference|)", gt=0,
-                             le=100)
+    noise_tau: float = param(0.5, "s", "averaging time of the noise estimate of C* (mean |second difference|; >= the "
+                                       "control period)", gt=0, le=100)
     ff_gate: float = param(0.25, "-", "C* is fed forward only over the last ff_gate*j0 before the flank it calls for "
-                                      "(measured by both encoders)", gt=0, le=1)
+                                      "(measured by both encoders)", ge=0.01, le=1)
     impact_torque: float | None = param(None, "N*m", "the servo approaches at most at the speed whose impact transmits "
                                                      "this torque; null = the drive limit", gt=0, optional=True)
     ff_smooth: float = param(0.01, "rad/s", "width of the tanh that smooths the sign of the friction feed-forward",
@@ -234,11 +235,26 @@ def _linear(ctx: ControllerContext) -> LinearLaw:
 
 
 def _check(ctx: ControllerContext) -> None:
-    """The default gate speed is the nominal Stribeck velocity 1/beta: it needs beta > 0 (or a gate_speed set)."""
-    if ctx.section(BacklashServoGains).gate_speed is None and not ctx.nominal.friction.stribeck > 0:
-        raise ScenarioError("nominal.friction.stribeck", ctx.nominal.friction.stribeck,
-                            "> 0 s/rad for backlash_servo's default gate speed 1/beta, or set "
+    """The default gate speed, the nominal Stribeck velocity 1/beta, lies in gate_speed's own range (1e-6 to 100 rad/s:
+    beta from 0.01 to 1e6 s/rad), or a gate_speed is set; the impact speed limit's K*J_eff is not 0; the two time
+    constants are not shorter than the control period (a discrete leak or average faster than one period is unstable)."""
+    g = ctx.section(BacklashServoGains)
+    beta = ctx.nominal.friction.stribeck
+    if g.gate_speed is None and not 0.01 <= beta <= 1e6:
+        raise ScenarioError("nominal.friction.stribeck", beta,
+                            "0.01 to 1e6 s/rad for backlash_servo's default gate speed 1/beta (1e-6 to 100 rad/s), or set "
                             "controller.backlash_servo.gate_speed")
+    nom = ctx.nominal
+    j1 = nom.reducer_side_inertia(ctx.gear_ratio, ctx.motor_count)
+    if not math.sqrt(nom.backlash.stiffness * (j1 * nom.load_inertia / (j1 + nom.load_inertia))) > 0:
+        raise ScenarioError("nominal.backlash.stiffness", nom.backlash.stiffness,
+                            "a stiffness whose impact speed limit is defined for backlash_servo: K*J1*J2/(J1 + J2) > 0 "
+                            "in double precision")
+    for name in ("leak_tau", "noise_tau"):
+        value = getattr(g, name)
+        if value < ctx.control_period:
+            raise ScenarioError(f"controller.backlash_servo.{name}", value,
+                                f">= the control period {ctx.control_period:g} s")
 
 
 _NAME = "backlash_servo"
