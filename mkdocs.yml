@@ -41,6 +41,7 @@ nav:
       - "The task suite and its scorecard": suite.md
       - "Identify, then compensate": identification.md
       - "Identification from a recording (EMPS)": identification_emps.md
+      - "The EMPS rig on the bench: replay": emps.md
       - Your controller (Python API, plug-ins, Gymnasium): api.md
       - Outputs, live traces and figures: outputs.md
       - Command line: cli.md

@@ -20,8 +20,18 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from ..control import plugins, registry
-from ..control.reference import ChirpReference, RampReference, Reference, SineReference, StepReference
+from ..control.reference import (
+    ChirpReference,
+    RampReference,
+    Reference,
+    SineReference,
+    StepReference,
+    TableReference,
+    load_table,
+)
 from ..errors import ScenarioError, did_you_mean
 from ..fields import DBL_MAX, MJ_MAXVAL, MJ_MINVAL, SQRT_DBL_MAX
 from .context import context_of
@@ -30,6 +40,7 @@ from .sections import (
     MAX_FAULTS,
     MOTOR_DEFAULTS,
     MOTOR_FAULTS,
+    BacklashConfig,
     LugreFrictionConfig,
     PlantConfig,
     Scenario,
@@ -280,6 +291,33 @@ LUGRE_STEP_RHO_MAX = 3.2
 _ONE_PASS_INTEGRATORS = ("implicitfast", "implicit", "euler", "discrete")
 
 
+#: the largest acceleration plant.offset alone may give the inertia it acts on [rad/s^2]: 1e-3 x mjMAXVAL, so
+#: that the other torques of a period (drive, friction, the play's spring) cannot carry it past mjMAXVAL
+OFFSET_ACCELERATION_MAX = 1e-3 * MJ_MAXVAL
+
+
+def _validate_offset(p: PlantConfig) -> None:
+    """``plant.offset`` alone must not accelerate the axis past :data:`OFFSET_ACCELERATION_MAX` [rad/s^2] (it acts on
+    the reducer side, and on the load too when there is no play)."""
+    inertia = p.reducer_side_inertia + (0.0 if p.backlash.enabled else p.load_inertia)
+    if _too_big(abs(p.offset) / inertia, OFFSET_ACCELERATION_MAX):
+        raise ScenarioError("plant.offset", p.offset, f"|offset| <= {OFFSET_ACCELERATION_MAX * inertia:.4g} N*m (alone it "
+                            f"would accelerate the inertia it acts on, {inertia:.4g} kg*m^2, beyond "
+                            f"{OFFSET_ACCELERATION_MAX:g} rad/s^2, 1e-3 x MuJoCo's mjMAXVAL)")
+
+
+def _validate_rigid(p: PlantConfig) -> None:
+    """Without play (``plant.backlash.enabled: false``) the other backlash keys act on nothing: refused unless at their
+    defaults."""
+    if p.backlash.enabled:
+        return
+    for f in dataclasses.fields(BacklashConfig):
+        value = getattr(p.backlash, f.name)
+        if f.name != "enabled" and value != f.default:
+            raise ScenarioError(f"plant.backlash.{f.name}", value, f"its default {f.default!r} with plant.backlash.enabled "
+                                "false (no play: the slack joint is removed, the key would act on nothing)")
+
+
 def _validate_friction_and_wear(sim: SimConfig, p: PlantConfig, i_red: float) -> None:
     """LuGre checks: a supported integrator; the bristle mode integrable at the timestep."""
     f = p.friction
@@ -439,7 +477,7 @@ def _validate_drive_envelope(sc: Scenario) -> None:
                                 f"sim.timestep/(R_th*C_th) must stay <= {THERMAL_DT_OVER_TAU_MAX:g}; it diverges past 2)")
 
 
-def _reference_peaks(ref: Reference, duration: float) -> list[tuple[str, float, str, float]]:
+def _reference_peaks(ref: Reference, duration: float) -> list[tuple[str, Any, str, float]]:
     """(key, its value, quantity, bound on it) of the reference's peak |theta_d| [rad], |omega_d| [rad/s]
     and |alpha_d| [rad/s^2] over [0, duration] (closed forms; products with ``*``: inf, not OverflowError)."""
     two_pi = 2.0 * math.pi
@@ -465,6 +503,11 @@ def _reference_peaks(ref: Reference, duration: float) -> list[tuple[str, float, 
                 (fkey, getattr(ref, fkey.split(".")[1]), "amplitude*2*pi*max(f0, f1) [rad/s]", a * w),
                 (fkey, getattr(ref, fkey.split(".")[1]),
                  "amplitude*((2*pi*max(f0, f1))^2 + 2*pi*|f1 - f0|/sweep_time) [rad/s^2]", a * (w * w + rate))]
+    if isinstance(ref, TableReference):   # (the file's refusals: load_table)
+        tt, qq = load_table(ref.file)
+        slope = float(np.max(np.abs(np.diff(qq) / np.diff(tt))))
+        return [("reference.file", ref.file, "largest |position| [rad]", float(np.max(np.abs(qq)))),
+                ("reference.file", ref.file, "largest |slope| between rows [rad/s]", slope)]
     return []
 
 
@@ -499,9 +542,11 @@ def validate_cross(sc: Scenario) -> Scenario:
     _validate_envelope(sc)
     p = sc.plant
     i_red = p.reducer_side_inertia
+    _validate_rigid(p)
+    _validate_offset(p)
     i_eff = i_red * p.load_inertia / (i_red + p.load_inertia)   # the two inertias against each other
     k_max = (BACKLASH_OMEGA_DT_MAX / sim.timestep) * (BACKLASH_OMEGA_DT_MAX / sim.timestep) * i_eff  # inf, not OverflowError
-    if p.backlash.stiffness > k_max:
+    if p.backlash.enabled and p.backlash.stiffness > k_max:
         raise ScenarioError("plant.backlash.stiffness", p.backlash.stiffness,
                             f"<= {k_max:.4g} N*m/rad for sim.timestep = {sim.timestep:g} s (the gear-contact mode "
                             f"sqrt(K/I_eff), I_eff = {i_eff:.4g} kg*m^2, times the timestep must stay <= "
