@@ -9,7 +9,8 @@ false) and installs a warning handler (``mujoco.set_mju_user_warning``) that kee
 each warning, one line, in one process-wide buffer (``mujoco.batch`` raises its simulations'
 warnings in its own threads). The plant that stopped on a warning takes the texts (:func:`take`)
 into its divergence reason, so the one-line report and ``metrics.json``'s ``diverged_reason`` say
-what MuJoCo said. Which run stopped, when and on which warning comes from that run's own MjData
+what MuJoCo said (:func:`warning_text` writes that reason from the MjData's counters and the texts).
+Which run stopped, when and on which warning comes from that run's own MjData
 counters; only the quoted text is shared, so with several plants stepping at once in one process
 (threads) a reason may quote another's text. A handler the host process installed
 before is left in place (its warnings go where it sends them; the file stays off).
@@ -32,14 +33,19 @@ from __future__ import annotations
 
 import collections
 import threading
+from collections.abc import Sequence
+from typing import Any
 
 import mujoco
 
-__all__ = ["install", "take", "MAX_KEPT"]
+__all__ = ["install", "take", "warning_text", "MAX_KEPT", "MAX_QUOTED_WARNINGS"]
 
 #: most warning texts kept between two :func:`take` (the newest; MuJoCo raises only the first of each
 #: kind per MjData, a batch of many simulations one per simulation)
 MAX_KEPT = 64
+
+#: most of MuJoCo's own warning texts quoted in a divergence reason
+MAX_QUOTED_WARNINGS = 3
 
 _messages: collections.deque[str] = collections.deque(maxlen=MAX_KEPT)
 _lock = threading.Lock()
@@ -72,3 +78,23 @@ def take() -> list[str]:
         out = list(_messages)
         _messages.clear()
     return out
+
+
+def warning_text(counts: Any, infos: Any = None, messages: Sequence[str] = ()) -> str:
+    """'mjWARN_BADQACC x1 (info 0)' for each warning counted (``counts``: an MjData's warning counters,
+    ``infos`` their last info), then MuJoCo's own text of them (``messages``, distinct, at most
+    :data:`MAX_QUOTED_WARNINGS`), e.g. '...: MuJoCo: Nan, Inf or huge value in QACC at DOF 0. ...'."""
+    out = []
+    for i in range(len(counts)):
+        if counts[i]:
+            info = f" (info {int(infos[i])})" if infos is not None else ""
+            out.append(f"{mujoco.mjtWarning(i).name} x{int(counts[i])}{info}")
+    text = ", ".join(out)
+    if counts[int(mujoco.mjtWarning.mjWARN_BADCTRL)]:
+        text += (f" (a motor control NaN, inf or above mjMAXVAL = {mujoco.mjMAXVAL:g}: the controller's command "
+                 "overflowed, or the drive's limit is beyond MuJoCo's range)")
+    distinct = list(dict.fromkeys(messages))
+    if distinct:
+        more = f" (+{len(distinct) - MAX_QUOTED_WARNINGS} more)" if len(distinct) > MAX_QUOTED_WARNINGS else ""
+        text += ": MuJoCo: " + " | ".join(distinct[:MAX_QUOTED_WARNINGS]) + more
+    return text

@@ -1,7 +1,7 @@
 """Many runs at once on ``mujoco.batch``: the single run's control-step loop on (nsim,) arrays.
 
 Scenarios that share a model structure and a time base run together as one
-``mujoco.batch.Batch`` (:class:`~actuator_bench.plant.stepper.BatchPlant`: one compiled, K-calibrated
+``mujoco.batch.Batch`` (:class:`~actuator_bench.plant.batch.BatchPlant`: one compiled, K-calibrated
 MjModel per simulation via ``set_models``). Each batch runs :func:`actuator_bench.runs.runner.step_loop`,
 the loop of a single run, with every scalar an ``(nsim,)`` array: the encoders (one
 :class:`~actuator_bench.control.sensors.SensorBank` for all), the controllers (the simulations of each
@@ -43,8 +43,8 @@ from ..control.registry import REGISTRY, kind_of
 from ..control.sensors import Measurement, SensorBank
 from ..errors import ScenarioError
 from ..judge.metrics import DETERMINISTIC_METRICS, METRIC_TRACES, run_metrics
+from ..plant.batch import BatchPlant
 from ..plant.builder import build_model
-from ..plant.stepper import BatchPlant
 from .recorder import Block, MemoryStore, Recorder, derive_traces
 from .runner import Timeline, make_controllers, recorded_columns, run_scenario, step_loop
 from .stop import StopRequest

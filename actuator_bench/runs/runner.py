@@ -3,7 +3,7 @@
 Per control step k (time t_k = k * control_period), :func:`control_steps`:
 
 1. reads the true state at t_k from the physics backend (:class:`~actuator_bench.plant.stepper.Plant` for
-   one run, :class:`~actuator_bench.plant.stepper.BatchPlant` for a batch);
+   one run, :class:`~actuator_bench.plant.batch.BatchPlant` for a batch);
 2. the sensors turn the true angles into a :class:`~actuator_bench.control.sensors.Measurement`;
 3. the output-shaft torque command for [t_k, t_k+1) comes from the controller given the measurement
    (and the reference at t_k) (:func:`step_loop`, the loop of ``run`` and of a batch), or is sent in
@@ -392,7 +392,7 @@ class PreparedRun:
             progress(steps, plan.steps)
         # traces known only once the run is over (full rate, then kept like the others)
         late: dict[str, np.ndarray] = {}
-        if getattr(plant, "_rec_drive", False):
+        if getattr(plant, "records_drive", False):
             omega = np.asarray((metric_store or store).traces()["omega_reducer"])
             late.update(plant.drive_traces(steps, omega))       # per-motor traces (dcmotor drives)
         if sc.plant.faults:
