@@ -30,7 +30,7 @@ True
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -196,6 +196,32 @@ class _Channel:
         self.prev = y
         return y, self.vel
 
+    def reader(self, T: float) -> Callable[[int, Any], tuple[Any, Any]]:
+        """:meth:`read` of one run (floats) as a closure over prebound locals, the channel's state in
+        the closure (the same operations, so the same bits; fewer instructions per control step).
+        A channel with encoder faults, or a batch, reads through :meth:`read`."""
+        if self.op is not FLOAT or self.faults:
+            generic = self.read
+            return lambda j, theta_true: generic(j, theta_true, T)
+        alpha, q, noisy, rounding, floor = self.alpha, self.q, self.noisy, self.rounding, math.floor
+        ch = self
+        prev, vel, first = self.prev, self.vel, self.first
+
+        def read(j: int, theta_true: float) -> tuple[float, float]:
+            nonlocal prev, vel, first
+            theta = theta_true + ch.noise[j] if noisy else theta_true
+            y = q * floor(theta / q + 0.5) if rounding == "all" else theta    # nearest_count on a float
+            if first:
+                first = False
+                raw = 0.0 * y
+            else:
+                raw = (y - prev) / T
+            vel = vel + alpha * (raw - vel)
+            prev = y
+            return y, vel
+
+        return read
+
 
 class SensorBank:
     """Both encoders and their velocity estimators.
@@ -224,6 +250,21 @@ class SensorBank:
         for name, events in (fault_events or {}).items():   # {'load' | 'motor': [(step, kind, value), ...]}
             getattr(self, name).set_faults(events)
         self.meas = Measurement()
+        if not batch:   # one run: the per-step call as a closure over prebound locals (the same bits)
+            self.sample = self._bind_sample()  # type: ignore[method-assign, assignment]
+
+    def _bind_sample(self) -> Callable[[int, float, float, float], Measurement]:
+        m = self.meas
+        load, motor = self.load.reader(self.T), self.motor.reader(self.T)
+
+        def sample(j: int, time: float, theta_load_true: float, theta_motor_true: float) -> Measurement:
+            m.time = time
+            m.theta_load, m.omega_load = load(j, theta_load_true)
+            m.theta_motor, m.omega_motor = motor(j, theta_motor_true)
+            return m
+
+        sample.__doc__ = SensorBank.sample.__doc__
+        return sample
 
     def draw(self, nb: int) -> None:
         """Draw the noise of the next ``nb`` samples (indices 0..nb-1 of :meth:`sample`)."""

@@ -45,6 +45,7 @@ Example
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -65,6 +66,11 @@ from .wear import WearSync
 __all__ = ["Plant", "Physics", "STATE", "FORCES", "applied_friction", "MAX_QUOTED_WARNINGS"]
 
 mjlog.install()   # MuJoCo's warnings into the runs' reasons, never into MUJOCO_LOG.TXT in the working directory
+
+
+def _view(a: Any) -> Any:
+    """A memoryview of an MjData array (a live view of the same memory)."""
+    return memoryview(a)
 
 
 class Plant:
@@ -151,17 +157,18 @@ class Plant:
         """(read, step, warned) of this MjData as closures; a subclass changing what a control step
         does (e.g. to record or inject something) overrides this and wraps them."""
         m, d, substeps = self.m, self.d, self.substeps
-        qpos_item, qvel_item, ud = d.qpos.item, d.qvel.item, self.h.ud
-        ud_item = ud.item
+        # memoryviews of the MjData's arrays: indexing one gives the same Python float as ndarray.item,
+        # in about half the instructions (no method call, no numpy scalar machinery)
+        qpos, qvel, ud = _view(d.qpos), _view(d.qvel), _view(self.h.ud)
         qr, ir, qs, isl = self.qr, self.ir, self.qs, self.isl
         mj_step = mujoco.mj_step
-        warn_bytes, clean = self._warn.tobytes, self._clean
+        warn_list, clean = _view(self._warn).tolist, self._warn.tolist()   # the counters (a strided view)
 
         def read() -> tuple[float, float, float, float]:
-            return qpos_item(qr), qvel_item(ir), qpos_item(qs), qvel_item(isl)
+            return qpos[qr], qvel[ir], qpos[qs], qvel[isl]
 
         def warned() -> bool:
-            return warn_bytes() != clean
+            return warn_list() != clean
 
         if self._plain():   # torque drive, no fault scheduled: the period in a few prebound calls
             fill, divisor = self.h.ctrl.fill, self.divisor
@@ -170,7 +177,7 @@ class Plant:
                 fill(u_output / divisor)
                 ud[0] = 1.0      # the sensor callback records the first substep's forces into userdata
                 mj_step(m, d, substeps)
-                return ud_item(4), applied_friction(ud_item(1), ud_item(2)), -ud_item(3)
+                return ud[4], applied_friction(ud[1], ud[2]), -ud[3]
         else:
             faults, advance, set_command, apply_fault = self.faults, self.advance, self.set_command, self.apply_fault
             counter = [0]

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any, Protocol
 
 import numpy as np
@@ -63,6 +64,7 @@ MEASURED: tuple[str, ...] = ("theta_load_meas", "theta_motor_meas", "omega_load_
 #: default control steps per block: the per-block work (array conversion, derivation, writes) then
 #: costs less per step than with 256 or 4096 (measured by instruction counts of the loop)
 BLOCK_ROWS = 1024
+_chain = chain.from_iterable
 
 
 @dataclass
@@ -211,7 +213,10 @@ class Recorder:
         if not st:
             return
         m = len(st)
-        rows = np.array(st, dtype=np.float64)      # (m, ncols) or (m, ncols, nsim)
+        if isinstance(st[0][0], np.ndarray):       # a batch: (m, ncols, nsim)
+            rows = np.array(st, dtype=np.float64)
+        else:   # one run, rows of scalars: the same float64 values as np.array(st), in fewer instructions
+            rows = np.fromiter(_chain(st), dtype=np.float64, count=m * len(st[0])).reshape(m, len(st[0]))
         st.clear()
         rec = {c: rows[:, i] for i, c in enumerate(self.columns)}
         sub = Block(blk.first, m, *(None if a is None else a[:m] for a in (blk.time, blk.theta_ref, blk.omega_ref,

@@ -51,7 +51,7 @@ import numpy as np
 from ..config.context import make_controller
 from ..config.scenario import Scenario
 from ..config.validation import MAX_CONTROL_STEPS
-from ..control.base import Controller, ControllerContext
+from ..control.base import BuiltIn, Controller, ControllerContext
 from ..control.plugins import PluginError
 from ..control.reference import Reference, reference_arrays
 from ..control.sensors import Measurement, SensorBank
@@ -135,7 +135,7 @@ class LoopEnd(NamedTuple):
 
 
 def control_steps(plant: Physics, sensors: SensorBank, gear: Any, timeline: Timeline, rec: Recorder,
-                  stop: StopRequest, signals: Callable[[], tuple[Any, ...]], update: Callable[[Measurement], Any] | None,
+                  stop: StopRequest, signals: Callable[[], tuple[Any, ...]] | None, update: Callable[[Measurement], Any] | None,
                   progress: ProgressFn | None = None, final_sample: bool = False) -> Generator[Measurement, Any, LoopEnd]:
     """The control steps of ``timeline`` (module docstring) as a generator; it returns a :class:`LoopEnd`.
 
@@ -145,7 +145,7 @@ def control_steps(plant: Physics, sensors: SensorBank, gear: Any, timeline: Time
     (the Gymnasium environment, one control period per ``send``).
 
     ``gear`` [-]: motor angle = gear * reducer angle (a float, or (nsim,) array). ``signals()``: the
-    controller's signals after its command (``()`` for none). Rows staged for ``rec`` are
+    controller's signals after its command (None: it has none, as ``()`` would say). Rows staged for ``rec`` are
     ``plant.STATE + MEASURED + ("u_command",) + plant.FORCES + signals()``. A :class:`PluginError`
     raised by ``update`` or ``signals`` (a plug-in failed on that measurement) ends the steps there,
     keeping the rows before. ``final_sample`` (commands sent in): after the last step the sensors
@@ -185,7 +185,10 @@ def control_steps(plant: Physics, sensors: SensorBank, gear: Any, timeline: Time
                 if warned() and not plant.on_warning(first + j):
                     end = LoopEnd(first + j, "diverged")
                     break
-                push((th_r, om_r, dth, dom, meas.theta_load, meas.theta_motor, meas.omega_load, u) + forces + signals())
+                if signals is None:
+                    push((th_r, om_r, dth, dom, meas.theta_load, meas.theta_motor, meas.omega_load, u) + forces)
+                else:
+                    push((th_r, om_r, dth, dom, meas.theta_load, meas.theta_motor, meas.omega_load, u) + forces + signals())
                 if stop.requested:
                     end = LoopEnd(first + j + 1, "interrupted")
                     break
@@ -205,7 +208,9 @@ def step_loop(plant: Physics, sensors: SensorBank, law: Controller, gear: Any, t
               rec: Recorder, stop: StopRequest, progress: ProgressFn | None = None) -> LoopEnd:
     """Run the control steps of ``timeline`` with the controller ``law`` computing each command
     (:func:`control_steps`; the loop of ``run`` and of a batch)."""
-    steps = control_steps(plant, sensors, gear, timeline, rec, stop, law.signal_values, law.update, progress)
+    # a built-in kind without signals records none: no call per step (BuiltIn.signal_values is ())
+    signals = None if type(law).signal_values is BuiltIn.signal_values else law.signal_values
+    steps = control_steps(plant, sensors, gear, timeline, rec, stop, signals, law.update, progress)
     try:
         next(steps)          # with a controller the steps never yield: they run to their end here
     except StopIteration as end:
