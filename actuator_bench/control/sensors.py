@@ -203,14 +203,15 @@ class _Channel:
         if self.op is not FLOAT or self.faults:
             generic = self.read
             return lambda j, theta_true: generic(j, theta_true, T)
-        alpha, q, noisy, rounding, floor = self.alpha, self.q, self.noisy, self.rounding, math.floor
+        alpha, q, noisy, floor = self.alpha, self.q, self.noisy, math.floor
+        quantised = self.rounding == "all"     # one run: its one encoder quantises or not
         ch = self
         prev, vel, first = self.prev, self.vel, self.first
 
         def read(j: int, theta_true: float) -> tuple[float, float]:
             nonlocal prev, vel, first
             theta = theta_true + ch.noise[j] if noisy else theta_true
-            y = q * floor(theta / q + 0.5) if rounding == "all" else theta    # nearest_count on a float
+            y = q * floor(theta / q + 0.5) if quantised else theta    # nearest_count on a float
             if first:
                 first = False
                 raw = 0.0 * y

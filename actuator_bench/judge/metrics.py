@@ -48,6 +48,7 @@ Example
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -316,6 +317,20 @@ def butter_highpass_impulse(order: int, cutoff_hz: float, dt: float, max_taps: i
     return h
 
 
+@functools.lru_cache(maxsize=16)
+def _highpass_spectrum(cutoff_hz: float, dt: float, max_taps: int) -> tuple[int, int, int, np.ndarray]:
+    """(taps, block step, FFT size, the filter's spectrum) of :func:`chatter_rms` for a window of
+    ``max_taps`` samples: computed once per (cutoff [Hz], dt [s], window), e.g. once for every
+    simulation of a sweep (the same values; the spectrum read-only)."""
+    h = butter_highpass_impulse(4, cutoff_hz, dt, max_taps=max_taps)
+    taps = h.size
+    step = max(CHUNK, 4 * taps)
+    nfft = 1 << (step + taps - 2).bit_length()
+    hf = np.fft.rfft(h, nfft)
+    hf.flags.writeable = False
+    return taps, step, nfft, hf
+
+
 def chatter_rms(u: np.ndarray, a: int, b: int, dt: float, cutoff_hz: float) -> float:
     """rms [N*m] of u[a:b] through a 4th-order Butterworth high-pass at ``cutoff_hz`` [Hz], the filter
     started in steady state on u[a] (as if u had been u[a] forever before).
@@ -327,11 +342,7 @@ def chatter_rms(u: np.ndarray, a: int, b: int, dt: float, cutoff_hz: float) -> f
     """
     if b - a < 2 or cutoff_hz >= 0.5 / dt:
         return 0.0
-    h = butter_highpass_impulse(4, cutoff_hz, dt, max_taps=b - a)
-    taps = h.size
-    step = max(CHUNK, 4 * taps)
-    nfft = 1 << (step + taps - 2).bit_length()
-    hf = np.fft.rfft(h, nfft)
+    taps, step, nfft, hf = _highpass_spectrum(cutoff_hz, dt, b - a)
     u0 = float(u[a])
     s = 0.0
     for i in range(a, b, step):
