@@ -94,8 +94,8 @@ NO_PHYSICS = ("actuator_bench.control.laws", "actuator_bench.control.ops", "actu
               "actuator_bench.control.base", "actuator_bench.control.registry", "actuator_bench.control.sensors",
               "actuator_bench.config.scenario", "actuator_bench.errors",
               *(f"actuator_bench.control.kinds.{p.stem}" for p in sorted((ROOT / "control" / "kinds").glob("[!_]*.py"))))
-PHYSICS = {"actuator_bench.plant.builder", "actuator_bench.plant.stepper", "actuator_bench.plant.native",
-           "actuator_bench.plant.mjlog", "actuator_bench.runs.runner", "actuator_bench.runs.batch",
+PHYSICS = {"actuator_bench.plant.builder", "actuator_bench.plant.stepper", "actuator_bench.plant.batch",
+           "actuator_bench.plant.native", "actuator_bench.plant.mjlog", "actuator_bench.runs.runner", "actuator_bench.runs.batch",
            "actuator_bench.studies.probes"}
 
 

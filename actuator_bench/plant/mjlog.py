@@ -2,9 +2,9 @@
 
 MuJoCo's default log handler prints every warning on the console and appends it to
 ``MUJOCO_LOG.TXT`` in the *current working directory* (``mjLogConfig.logfile``), which a command
-must not write to (only ``--out`` is). :func:`install` (called when :mod:`actuator_bench.plant.builder` or
-:mod:`actuator_bench.plant.stepper` is imported, so in every process that builds or steps a model, Dask
-workers included) turns the default handler's file off (``mujoco.MjLogConfig``: ``logto_file``
+must not write to (only ``--out`` is). :func:`install` (called when :mod:`actuator_bench.plant.builder`,
+:mod:`actuator_bench.plant.stepper` or :mod:`actuator_bench.plant.batch` is imported, so in every process
+that builds or steps a model, Dask workers included) turns the default handler's file off (``mujoco.MjLogConfig``: ``logto_file``
 false) and installs a warning handler (``mujoco.set_mju_user_warning``) that keeps the text of
 each warning, one line, in one process-wide buffer (``mujoco.batch`` raises its simulations'
 warnings in its own threads). The plant that stopped on a warning takes the texts (:func:`take`)
