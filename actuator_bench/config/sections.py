@@ -279,12 +279,32 @@ class PlantConfig:
     reducer_inertia: float = param(0.01, "kg*m^2", "output gear inertia, reducer output side, before the backlash "
                                    "(> mjMINVAL = 1e-15)", gt=MJ_MINVAL)
     gear_ratio: float = param(50.0, "-", "motor revolutions per output revolution (the paper's N = 1/gear_ratio)", ge=1)
+    gear_efficiency: float = param(1.0, "-", "mesh efficiency while the motors drive (power flows motor -> output): the "
+                                   "output gets this fraction of the motors' torque (1 = lossless; Modelica LossyGear's "
+                                   "eta_mf1, Simscape Simple Gear's efficiency)", gt=0, le=1)
+    gear_backdrive_efficiency: float | None = param(None, "-", "mesh efficiency while the load drives the motors (power "
+                                                    "flows output -> motor): the motors get this fraction of the output's "
+                                                    "torque (null = gear_efficiency; LossyGear's eta_mf2)", gt=0, le=1,
+                                                    optional=True)
+    gear_loss_speed: float = param(1.0e-3, "rad/s", "the mesh loss is blended in as tanh(|w|/this) of the output speed w "
+                                   "(0 at rest, full above a few times this: no switch at zero power flow)", gt=0)
     motors: MotorsConfig = field(default_factory=MotorsConfig)
     # plant.friction.model chooses the dataclass: (discriminator, {value: dataclass}, default value)
     friction: FrictionModel = field(default_factory=FrictionConfig, metadata={"variants": ("model", FRICTION_MODELS, "tustin")})
     backlash: BacklashConfig = field(default_factory=BacklashConfig)
     ratings: RatingsConfig = field(default_factory=RatingsConfig)
     faults: tuple[FaultConfig, ...] = param((), "-", "scheduled faults, never told to the controller (see Fault)")
+
+    @property
+    def backdrive_efficiency(self) -> float:
+        """The mesh efficiency while back-driven [-] (:attr:`gear_backdrive_efficiency`, else :attr:`gear_efficiency`)."""
+        b = self.gear_backdrive_efficiency
+        return self.gear_efficiency if b is None else b
+
+    @property
+    def gear_lossy(self) -> bool:
+        """Whether the mesh loses torque (an efficiency below 1): the model then carries the loss actuator."""
+        return self.gear_efficiency < 1.0 or self.backdrive_efficiency < 1.0
 
     @property
     def torque_limit_output(self) -> float:

@@ -122,6 +122,8 @@ class BuiltModel:
     short_ids: dict[int, tuple[int, int]] = field(default_factory=dict)
     #: id of the actuator whose activation is the LuGre bristle state z (-1: Tustin friction)
     lugre_actuator: int = -1
+    #: id of the actuator whose force is the gear's mesh loss [N*m] (-1: a lossless gear)
+    gear_loss_actuator: int = -1
     #: MuJoCo's warnings while compiling (one line each; the plant quotes them if the run diverges)
     compile_warnings: tuple[str, ...] = ()
 
@@ -337,6 +339,10 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
     fr = sc.plant.friction
     if isinstance(fr, LugreFrictionConfig):   # after every controlled actuator (its own control is unused)
         passive.add_lugre_state(spec, "reducer")
+    _, short_groups0 = _fault_groups(sc)
+    gear_inputs = [f"motor_{i}" for i in range(1, sc.plant.motors.count + 1)] + [f"motor_{i}_short" for i in short_groups0]
+    if sc.plant.gear_lossy:   # last: its bias reads the motors' forces of the step (csrc/passive.c, ab_act_bias)
+        passive.add_gear_loss(spec, "reducer", len(gear_inputs))
     # the sensor callback also records every actuator's first-substep force (userdata[NUSERDATA:])
     spec.nuserdata = passive.NUSERDATA + len(spec.actuators)
     m = _compile(spec, compile_warnings)
@@ -352,14 +358,19 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
         except KeyError:
             return -1
 
-    # the Stribeck term of eq (2) or the LuGre model, the first-substep force record and the wear
-    # integral: native callbacks (passive.py)
+    # the Stribeck term of eq (2) or the LuGre model, the first-substep force record, the wear
+    # integral and the gear's mesh loss: native callbacks (passive.py)
+    pl = sc.plant
+    gear = ((pl.gear_efficiency, pl.backdrive_efficiency, pl.gear_loss_speed, pl.reducer_side_inertia)
+            if pl.gear_lossy else None)
+    inputs = tuple(int(m.actuator(name).id) for name in gear_inputs)
     if isinstance(fr, LugreFrictionConfig):
         passive.configure(m, dof("reducer"), dof("slack"), None,
                           (fr.bristle_stiffness, fr.bristle_damping, fr.coulomb, fr.stiction, fr.stribeck_velocity),
-                          sc.plant.backlash.wear_rate)
+                          sc.plant.backlash.wear_rate, gear, inputs)
     else:
-        passive.configure(m, dof("reducer"), dof("slack"), (fr.stiction, fr.stribeck), None, sc.plant.backlash.wear_rate)
+        passive.configure(m, dof("reducer"), dof("slack"), (fr.stiction, fr.stribeck), None, sc.plant.backlash.wear_rate,
+                          gear, inputs)
     motor_ids = tuple(m.actuator(f"motor_{i}").id for i in range(1, sc.plant.motors.count + 1))
     probe = {"friction_probe": "probe_velocity", "backlash_probe": "probe_position",
              "motor_probe": "probe_velocity"}.get(variant)
@@ -377,5 +388,6 @@ def build_model(sc: Scenario, variant: Variant = "run") -> BuiltModel:
         motor_groups=groups,
         short_ids={mot: (m.actuator(f"motor_{mot}_short").id, g) for mot, g in short_groups.items()},
         lugre_actuator=m.actuator(passive.LUGRE_ACTUATOR).id if isinstance(fr, LugreFrictionConfig) else -1,
+        gear_loss_actuator=m.actuator(passive.GEAR_ACTUATOR).id if pl.gear_lossy else -1,
         compile_warnings=tuple(dict.fromkeys(compile_warnings)),
     )

@@ -71,7 +71,8 @@ from ..errors import NativeBuildError
 
 __all__ = ["install", "verify", "CallbackConflict", "configure", "library_path", "NativeBuildError", "USERDATA", "NUSERDATA",
            "NUMERIC_STRIBECK", "NUMERIC_RECORD", "NUMERIC_LUGRE", "NUMERIC_WEAR", "SENSOR_NAME",
-           "LUGRE_ACTUATOR", "LugreParams", "add_lugre_state", "wear_completed"]
+           "LUGRE_ACTUATOR", "LugreParams", "add_lugre_state", "wear_completed", "NUMERIC_GEAR", "GEAR_ACTUATOR",
+           "GearParams", "add_gear_loss"]
 
 #: numeric [dof, alpha1 (N*m), beta (s/rad)]: the Stribeck term acts on that dof (dof -1: off)
 NUMERIC_STRIBECK = "actuator_bench_stribeck"
@@ -82,6 +83,11 @@ NUMERIC_RECORD = "actuator_bench_record"
 NUMERIC_LUGRE = "actuator_bench_lugre"
 #: numeric [reducer dof, slack dof, k_w (rad/(N*m*rad))]: the wear integral (k_w = 0: off)
 NUMERIC_WEAR = "actuator_bench_wear"
+#: numeric [dof, loss actuator id, eta, eta_b, w_eps (rad/s), cap (N*m*s/rad), n, motor actuator ids...]: the
+#: gear's mesh loss (added only to a model whose gear loses torque: see csrc/passive.c, ab_act_bias)
+NUMERIC_GEAR = "actuator_bench_gear"
+#: the actuator whose (user) bias is the gear's mesh loss torque on the reducer [N*m]
+GEAR_ACTUATOR = "gear_loss"
 #: the user sensor that makes MuJoCo call the sensor callback at the acceleration stage
 SENSOR_NAME = "actuator_bench_forces"
 #: the state-holding actuator whose activation is the LuGre bristle deflection z [rad]
@@ -100,6 +106,9 @@ _WEAR, _WEAR_STEP, _WEAR_NEXT = USERDATA["wear"], USERDATA["wear_step"], USERDAT
 #: LuGre parameters for :func:`configure`: (sigma0 [N*m/rad], sigma1 [N*m*s/rad], alpha0 [N*m],
 #: alpha1 [N*m], omega_s [rad/s])
 LugreParams = tuple[float, float, float, float, float]
+#: gear loss parameters for :func:`configure`: (eta driving [-], eta back-driving [-], w_eps [rad/s],
+#: J [kg*m^2] the reducer-side inertia whose J/timestep bounds the loss's slope)
+GearParams = tuple[float, float, float, float]
 
 _SOURCE = Path(__file__).resolve().parent / "csrc" / "passive.c"
 _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
@@ -163,7 +172,8 @@ class CallbackConflict(NativeBuildError):
 #: the process-wide MuJoCo callback slots the plant uses: (name, getter, setter, key in _INSTALLED)
 _SLOTS = (("mjcb_passive", "get_mjcb_passive", "set_mjcb_passive", "passive"),
           ("mjcb_sensor", "get_mjcb_sensor", "set_mjcb_sensor", "sensor"),
-          ("mjcb_act_dyn", "get_mjcb_act_dyn", "set_mjcb_act_dyn", "act_dyn"))
+          ("mjcb_act_dyn", "get_mjcb_act_dyn", "set_mjcb_act_dyn", "act_dyn"),
+          ("mjcb_act_bias", "get_mjcb_act_bias", "set_mjcb_act_bias", "act_bias"))
 
 
 def install() -> ctypes.CDLL:
@@ -190,7 +200,7 @@ def _install() -> ctypes.CDLL:
         act_t = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
         # kept alive here: MuJoCo holds the raw pointers
         _INSTALLED.update(lib=lib, passive=passive_t(("ab_passive", lib)), sensor=sensor_t(("ab_sensor", lib)),
-                          act_dyn=act_t(("ab_act_dyn", lib)))
+                          act_dyn=act_t(("ab_act_dyn", lib)), act_bias=act_t(("ab_act_bias", lib)))
     foreign = [name for name, get, _, key in _SLOTS
                if getattr(mujoco, get)() is not None and getattr(mujoco, get)() is not _INSTALLED[key]]
     if foreign:
@@ -255,14 +265,44 @@ def add_lugre_state(spec: mujoco.MjSpec, joint: str) -> None:
     act.ctrllimited = False
 
 
+def add_gear_loss(spec: mujoco.MjSpec, joint: str, inputs: int) -> None:
+    """Add the actuator whose force is the gear's mesh loss on ``joint`` [N*m] and its numeric.
+
+    Gain 0, bias ``user`` (``mjcb_act_bias``: ``ab_act_bias`` in csrc/passive.c), joint transmission
+    with gear 1. Add it LAST: MuJoCo computes the actuator forces in id order, so the motors' forces
+    of the step are known when its bias is evaluated. ``inputs``: how many motor actuators feed the
+    mesh (the numeric's size; :func:`configure` writes their ids).
+    """
+    act = spec.add_actuator(name=GEAR_ACTUATOR, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    act.dyntype = mujoco.mjtDyn.mjDYN_NONE
+    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    act.biastype = mujoco.mjtBias.mjBIAS_USER
+    act.gainprm = [0.0] * len(act.gainprm)
+    act.biasprm = [0.0] * len(act.biasprm)
+    act.gear = [1.0, 0, 0, 0, 0, 0]
+    act.ctrllimited = False
+    spec.add_numeric(name=NUMERIC_GEAR, data=[-1.0] * (7 + inputs))
+
+
 def configure(model: mujoco.MjModel, dof_reducer: int, dof_slack: int, stribeck: tuple[float, float] | None,
-              lugre: LugreParams | None = None, wear_rate: float = 0.0) -> None:
+              lugre: LugreParams | None = None, wear_rate: float = 0.0, gear: GearParams | None = None,
+              gear_inputs: tuple[int, ...] = ()) -> None:
     """Write the callbacks' parameters and dofs into a compiled model.
 
     ``stribeck`` = (alpha1 [N*m], beta [s/rad]) of eq (2)'s Stribeck term, or None (off);
     ``lugre`` = :data:`LugreParams` (the state-holding actuator :data:`LUGRE_ACTUATOR` must exist),
-    or None (off); ``wear_rate`` = k_w [rad/(N*m*rad)] of the wear integral (0: off).
+    or None (off); ``wear_rate`` = k_w [rad/(N*m*rad)] of the wear integral (0: off); ``gear`` =
+    :data:`GearParams` with ``gear_inputs`` the motor actuator ids feeding the mesh (the actuator
+    :data:`GEAR_ACTUATOR` must exist, added by :func:`add_gear_loss`), or None (lossless).
     """
+    if gear is not None:
+        eta, eta_b, w_eps, inertia = gear
+        loss_id = int(model.actuator(GEAR_ACTUATOR).id)
+        if any(j >= loss_id for j in gear_inputs):
+            raise ValueError(f"the gear loss actuator (id {loss_id}) must come after every motor actuator {gear_inputs}")
+        g = model.numeric(NUMERIC_GEAR)
+        g.data[:] = [float(dof_reducer), float(loss_id), eta, eta_b, w_eps, inertia / model.opt.timestep,
+                     float(len(gear_inputs)), *map(float, gear_inputs)]
     s = model.numeric(NUMERIC_STRIBECK)
     s.data[:] = [float(dof_reducer), *stribeck] if stribeck is not None else [-1.0, 0.0, 0.0]
     r = model.numeric(NUMERIC_RECORD)

@@ -72,8 +72,9 @@ def group_key(sc: Scenario) -> tuple:
     mo = sc.plant.motors
     # the drive and the dcmotor features that add activation states or actuators change the model's sizes
     drive = (mo.drive, bool(mo.inductance), mo.thermal is not None, mo.cogging is not None) if mo.is_dcmotor else ("torque",)
-    # LuGre adds the bristle-state actuator
-    return (mo.count, s.timestep, s.control_period, s.n_control, s.integrator, sc.plant.friction.model) + drive
+    # LuGre adds the bristle-state actuator, a lossy gear its loss actuator
+    return (mo.count, s.timestep, s.control_period, s.n_control, s.integrator, sc.plant.friction.model,
+            sc.plant.gear_lossy) + drive
 
 
 def law_key(sc: Scenario) -> str:

@@ -642,3 +642,142 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     model = line(omega)
     stall = float(abs(line(np.array(0.0))))
     return MotorProbe(omega, np.array(measured), model, np.array(directs), stall, no_load, mo.supply_voltage, warnings)
+
+
+@dataclass
+class GearProbe:
+    """The gear's mesh efficiency measured through the physics, in both directions of the power flow.
+
+    One row per (output speed, motor torque) hold: ``direction`` ``drive`` (tau_in*w > 0: the motors
+    push) or ``backdrive`` (the load pushes the motors); ``torque_input`` [N*m, output side]: the mesh
+    input, gear x the motors' actuator forces as MuJoCo applied them; ``torque_output`` [N*m]: what the
+    output shaft received, the velocity servo's torque with the motors off minus with them on at the
+    same speed (the friction, the same at the same speed, cancels); ``efficiency`` [-]: output/input
+    driving, input/output back-driving; ``expected``: the set ``plant.gear_efficiency`` or
+    ``plant.backdrive_efficiency``.
+    """
+
+    omega: np.ndarray
+    direction: np.ndarray
+    torque_input: np.ndarray
+    torque_output: np.ndarray
+    efficiency: np.ndarray
+    expected: np.ndarray
+    #: MuJoCo warnings raised during the probe (0 expected)
+    warnings: int = 0
+    worst_error_rel: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.worst_error_rel = float(np.max(np.abs(self.efficiency / self.expected - 1.0)))
+
+    def measured(self, direction: str) -> float:
+        """The mean measured efficiency of one direction (``drive`` or ``backdrive``) [-]."""
+        return float(np.mean(self.efficiency[self.direction == direction]))
+
+    def write_csv(self, path: Path) -> None:
+        """``gear.csv`` with header ``direction,omega,torque_input,torque_output,efficiency,expected``."""
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(("direction", "omega", "torque_input", "torque_output", "efficiency", "expected"))
+            for row in zip(self.direction, self.omega, self.torque_input, self.torque_output, self.efficiency,
+                           self.expected):
+                w.writerow((row[0], *(f"{float(x):.12g}" for x in row[1:])))
+
+    def summary_dict(self) -> dict[str, Any]:
+        return {"efficiency_drive_measured": self.measured("drive"),
+                "efficiency_drive_set": float(self.expected[self.direction == "drive"][0]),
+                "efficiency_backdrive_measured": self.measured("backdrive"),
+                "efficiency_backdrive_set": float(self.expected[self.direction == "backdrive"][0]),
+                "worst_error_rel": self.worst_error_rel, "holds": int(self.omega.size), "mujoco_warnings": self.warnings}
+
+    def summary(self) -> str:
+        s = self.summary_dict()
+        return (f"gear: efficiency driving {s['efficiency_drive_measured']:.6g} (set {s['efficiency_drive_set']:g}), "
+                f"back-driving {s['efficiency_backdrive_measured']:.6g} (set {s['efficiency_backdrive_set']:g}); "
+                f"worst relative error {self.worst_error_rel * 100:.3g} % over {self.omega.size} holds; "
+                f"{self.warnings} MuJoCo warnings")
+
+
+def gear_probe_points(sc: Scenario) -> list[tuple[float, float]]:
+    """(output speed [rad/s], fraction of the motors' peak torque [-]) of each hold: 3 speeds x both
+    signs x torque +-50 %: each speed driven and back-driven."""
+    speeds = (0.1, 0.5, 1.0)
+    return [(sw * w, st * 0.5) for w in speeds for sw in (1.0, -1.0) for st in (1.0, -1.0)]
+
+
+def probe_gear(sc: Scenario, settle_time: float = 0.2, window: float = 0.05,
+               progress: ProgressFn | None = None) -> GearProbe:
+    """Measure the gear's efficiency driving and back-driven through the physics. Times [s].
+
+    The ``motor_probe`` variant's velocity servo holds each output speed of :func:`gear_probe_points`
+    while the motors apply a constant torque (torque drive: the fraction of the peak; current drive:
+    that fraction of the largest set point; voltage drive: R*I + Ke*N*w with I that fraction of the
+    current limit, nominal constants), then again with the motors off; the play is opened
+    (:func:`_open_play`) so the load, at rest, transmits nothing. The friction is the same in both
+    holds and cancels in the difference; the rotor inertia does not enter (constant speed). Any
+    ``plant.gear_efficiency`` (1: the ideal gear measures 1).
+    """
+    _refuse_faults(sc, "gear")
+    built = build_model(sc, "motor_probe")
+    plant = Plant(built, sc)
+    m, d = plant.m, plant.d
+    _open_play(m, sc)
+    dt = m.opt.timestep
+    probe = built.probe_actuator
+    motors = list(built.motor_ids)
+    off_bit = 1 << MOTOR_PROBE_GROUP
+    base_disable = m.opt.disableactuator
+    gear = sc.plant.gear_ratio
+    mo = sc.plant.motors
+    n_settle, n_win = int(round(settle_time / dt)), int(round(window / dt))
+    ff_scale = 1.0 / m.actuator_gainprm[probe, 0] if sc.sim.integrator in EXPLICIT_ACTUATOR_INTEGRATORS else 0.0
+    warnings = 0
+
+    def command(w: float, frac: float) -> float:
+        top = float(m.actuator_ctrlrange[motors[0], 1])
+        if mo.drive != "voltage":
+            return frac * top
+        assert mo.current_limit is not None and mo.resistance is not None and mo.torque_constant is not None
+        ke = mo.back_emf_constant if mo.back_emf_constant is not None else mo.torque_constant
+        return float(np.clip(mo.resistance * frac * mo.current_limit + ke * gear * w, -top, top))
+
+    def hold(w_ref: float, ctrl: float, on: bool) -> tuple[float, float, float]:
+        nonlocal warnings
+        warnings += plant.warnings()
+        mujoco.mj_resetData(m, d)
+        m.opt.disableactuator = base_disable if on else base_disable | off_bit
+        d.qvel[plant.ir] = w_ref
+        d.qvel[plant.isl] = 0.0
+        expected = float(steady_friction(sc.plant.friction, w_ref))
+        d.ctrl[probe] = w_ref + ff_scale * expected
+        d.ctrl[motors] = ctrl if on else 0.0
+        for _ in range(n_settle):
+            plant.step_physics()
+        tq = om = tin = 0.0
+        for _ in range(n_win):
+            plant.step_physics()
+            tq += d.actuator_force[probe]
+            om += d.qvel[plant.ir]
+            tin += gear * float(np.sum(d.actuator_force[motors]))
+        return tq / n_win, om / n_win, tin / n_win
+
+    rows: list[tuple[float, str, float, float, float, float]] = []
+    points = gear_probe_points(sc)
+    try:
+        for i, (w_ref, frac) in enumerate(points):
+            _report(progress, i, len(points))
+            ctrl = command(w_ref, frac)
+            s_on, om, t_in = hold(w_ref, ctrl, True)
+            s_off, _, _ = hold(w_ref, ctrl, False)
+            t_out = s_off - s_on
+            if t_in * om > 0:
+                rows.append((om, "drive", t_in, t_out, t_out / t_in, sc.plant.gear_efficiency))
+            else:
+                rows.append((om, "backdrive", t_in, t_out, t_in / t_out, sc.plant.backdrive_efficiency))
+    finally:
+        m.opt.disableactuator = base_disable
+    _report(progress, len(points), len(points))
+    warnings += plant.warnings()
+    cols = list(zip(*rows))
+    return GearProbe(np.array(cols[0]), np.array(cols[1]), np.array(cols[2]), np.array(cols[3]), np.array(cols[4]),
+                     np.array(cols[5]), warnings)

@@ -26,6 +26,23 @@
  *   observer share the step): stable for any r*dt (the ODE is stiff while sliding), z_next between
  *   z and z_ss = w/r = g*sign(w)/sigma0. Any other user-dynamics actuator gets act_dot = 0.
  *
+ * ab_act_bias (mjcb_act_bias): the gear's mesh loss (plant.gear_efficiency), the force of the loss
+ *   actuator `id` of the numeric "actuator_bench_gear" = [dof, id, eta, eta_b, w_eps (rad/s),
+ *   cap (N*m*s/rad), n, motor actuator ids[n]] (gain 0, user bias, joint transmission with gear 1 on
+ *   the reducer dof, the LAST actuator). MuJoCo computes the actuator forces in one loop over the
+ *   actuators in id order (mj_fwdActuation: force = gain*input, then + bias), so when it reaches this
+ *   actuator the motors' forces of THIS step are in actuator_force; they are clamped here to their
+ *   forcerange as MuJoCo clamps them after the loop. With the mesh input torque on the output shaft
+ *   tau_in = sum_j gear_j*force_j and w = qvel[dof] (the motors turn with N*w, same sign):
+ *       k = eta - 1            if tau_in*w >= 0  (driving: the output gets eta*tau_in)
+ *       k = 1/eta_b - 1        if tau_in*w <  0  (back-driving: the motors get eta_b of the output's torque)
+ *       loss = k * tau_in * tanh(|w|/w_eps), clipped to +-cap*|w|
+ *   (Modelica's LossyGear / MapleSim's Basic Gear: tau_loss = (1 - eta1)*tau_a or (1 - 1/eta2)*tau_a
+ *   by the sign of w_a*tau_a). Both branches oppose w and vanish at w = 0, so the direction switch
+ *   is continuous; cap = J/timestep (J: the reducer-side inertia) bounds the explicit term so that it
+ *   never reverses the shaft's velocity within one step (no chatter at rest). Any other user-bias
+ *   actuator gets 0.
+ *
  * ab_sensor (mjcb_sensor, for a user sensor at the acceleration stage):
  *   - when userdata[0] != 0, records the forces MuJoCo computed in this step - from the state at
  *     its start - and clears the flag, so a caller that sets the flag before stepping a whole
@@ -128,6 +145,48 @@ mjtNum ab_act_dyn(const mjModel* m, const mjData* d, int id) {
   return (z_next - z) / dt;
 }
 
+/* the gear numeric's parameters if valid and actuator `id` is its loss actuator, else NULL */
+static const mjtNum* gear_params(const mjModel* m, int* n) {
+  int i = find_numeric(m, "actuator_bench_gear", 7);
+  if (i < 0) {
+    return NULL;
+  }
+  const mjtNum* p = m->numeric_data + m->numeric_adr[i];
+  *n = (int)p[6];
+  if (*n < 0 || m->numeric_size[i] < 7 + *n || (int)p[0] < 0 || (int)p[0] >= m->nv || (int)p[1] < 0
+      || (int)p[1] >= m->nactuator || !(p[2] > 0) || !(p[3] > 0) || !(p[4] > 0)) {
+    return NULL;
+  }
+  return p;
+}
+
+mjtNum ab_act_bias(const mjModel* m, const mjData* d, int id) {
+  int n;
+  const mjtNum* p = gear_params(m, &n);
+  if (p == NULL || id != (int)p[1]) {
+    return 0;
+  }
+  mjtNum tau_in = 0;
+  for (int k = 0; k < n; k++) {
+    int j = (int)p[7 + k];
+    if (j < 0 || j >= id) {   /* only actuators computed before this one in MuJoCo's loop */
+      continue;
+    }
+    int o = m->actuator_outadr[j];
+    mjtNum f = d->actuator_force[o];
+    if (m->actuator_forcelimited[j]) {
+      const mjtNum* r = m->actuator_forcerange + 2 * j;
+      f = f < r[0] ? r[0] : (f > r[1] ? r[1] : f);
+    }
+    tau_in += m->actuator_gear[6 * o] * f;
+  }
+  mjtNum w = d->qvel[(int)p[0]];
+  mjtNum k = tau_in * w >= 0 ? p[2] - 1.0 : 1.0 / p[3] - 1.0;
+  mjtNum loss = k * tau_in * tanh(fabs(w) / p[4]);
+  mjtNum cap = p[5] * fabs(w);
+  return loss > cap ? cap : (loss < -cap ? -cap : loss);
+}
+
 static void accumulate_wear(const mjModel* m, mjData* d) {
   int i = find_numeric(m, "actuator_bench_wear", 3);
   if (i < 0 || m->nuserdata < 8) {
@@ -168,6 +227,11 @@ void ab_sensor(const mjModel* m, mjData* d, int stage) {
   d->userdata[2] = d->qfrc_passive[r];
   d->userdata[3] = d->qfrc_constraint[s];
   d->userdata[4] = d->qfrc_actuator[r];
+  int ng;
+  const mjtNum* g = gear_params(m, &ng);
+  if (g != NULL) {   /* u is the motors' torque: the mesh loss is not the drive's */
+    d->userdata[4] -= d->actuator_force[m->actuator_outadr[(int)g[1]]];
+  }
   for (int j = 0; j < m->nout && AB_FORCES + j < m->nuserdata; j++) {
     d->userdata[AB_FORCES + j] = d->actuator_force[j];
   }
