@@ -1,5 +1,5 @@
-"""``actuator-bench probe WHAT SCENARIO``: measure friction, pre-sliding, backlash or the motors'
-torque-speed line through the physics; WHAT.csv, WHAT_summary.json, WHAT.png, scenario.yaml."""
+"""``actuator-bench probe WHAT SCENARIO``: measure friction, pre-sliding, backlash, the motors'
+torque-speed line or the gear's efficiency through the physics; WHAT.csv, WHAT_summary.json, WHAT.png, scenario.yaml."""
 
 from __future__ import annotations
 
@@ -19,15 +19,16 @@ PROBE_KEYS = ("plant", "sim.timestep", "sim.control_period", "sim.integrator", "
 
 def register(sub: Any) -> None:
     sp = options.command(sub, "probe", handle,
-                         "measure friction, pre-sliding, backlash or the motors' torque-speed line through the physics")
-    sp.add_argument("what", choices=("friction", "presliding", "backlash", "motor"))
+                         "measure friction, pre-sliding, backlash, the motors' torque-speed line or the gear's efficiency "
+                         "through the physics")
+    sp.add_argument("what", choices=("friction", "presliding", "backlash", "motor", "gear"))
     options.scenario(sp)
     options.out(sp, "output directory (default runs/probe_<what>)")
     options.quiet(sp)
 
 
 def handle(args: argparse.Namespace) -> int:
-    from ..studies.probes import probe_backlash, probe_friction, probe_motor, probe_presliding
+    from ..studies.probes import probe_backlash, probe_friction, probe_gear, probe_motor, probe_presliding
 
     refuse_sets(args, PROBE_KEYS, (), "a key the probes read (plant.*, sim.timestep, sim.control_period, sim.integrator, "
                 "sim.noslip_iterations, name, description)")
@@ -38,7 +39,7 @@ def handle(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     res: Any   # one of the probes' result classes: each has write_csv and summary
     probes: dict[str, Callable[..., Any]] = {"friction": probe_friction, "presliding": probe_presliding,
-                                             "motor": probe_motor, "backlash": probe_backlash}
+                                             "motor": probe_motor, "backlash": probe_backlash, "gear": probe_gear}
     bar = progress(args, f"probe {args.what} {sc.name}")
     try:
         res = probes[args.what](sc, progress=bar)
@@ -51,6 +52,9 @@ def handle(args: argparse.Namespace) -> int:
                    "creep_velocity_90": res.creep_velocity_90, "slide_displacement_110": res.slide_displacement_110,
                    "model": res.model, "breakaway_expected": res.breakaway_expected,
                    "breakaway_velocity": res.breakaway_velocity, "ramp_rate": res.ramp_rate}
+    elif args.what == "gear":
+        res.write_csv(out / "gear.csv")
+        summary = res.summary_dict()
     elif args.what == "presliding":
         res.write_csv(out / "presliding.csv")
         summary = res.summary_dict()

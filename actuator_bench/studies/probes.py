@@ -37,6 +37,12 @@ shaft: no displacement at all below breakaway.
 slack joint) sweeps delta_theta quasi-statically over +-3 j0; the limit constraint force is the
 transmitted torque C. This is the paper's Fig. 3-left.
 
+``gear``: the motor-probe variant's velocity servo holds output speeds of both signs while the motors
+apply a constant torque of either sign (driving and back-driven), and again with the motors off; the
+difference of the servo torques is what the output received, against the mesh input (gear x the
+motors' actuator forces): efficiency = output/input driving, input/output back-driving, compared
+with ``plant.gear_efficiency`` and ``plant.gear_backdrive_efficiency``.
+
 ``motor`` (dcmotor drives): the motor-probe variant's velocity servo holds each output speed up
 to the no-load speed, both signs, with the motors at full supply voltage and again with them off;
 the difference of the servo torques is the motors' output torque (the friction cancels), compared
@@ -674,13 +680,19 @@ class GearProbe:
         """The mean measured efficiency of one direction (``drive`` or ``backdrive``) [-]."""
         return float(np.mean(self.efficiency[self.direction == direction]))
 
+    @property
+    def torque_model(self) -> np.ndarray:
+        """The output torque the efficiency law gives for the measured input [N*m]: eta*tau_in driving,
+        tau_in/eta_b back-driving."""
+        return np.where(self.direction == "drive", self.expected * self.torque_input, self.torque_input / self.expected)
+
     def write_csv(self, path: Path) -> None:
-        """``gear.csv`` with header ``direction,omega,torque_input,torque_output,efficiency,expected``."""
+        """``gear.csv`` with header ``direction,omega,torque_input,torque_output,efficiency,expected,torque_model``."""
         with open(path, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(("direction", "omega", "torque_input", "torque_output", "efficiency", "expected"))
+            w.writerow(("direction", "omega", "torque_input", "torque_output", "efficiency", "expected", "torque_model"))
             for row in zip(self.direction, self.omega, self.torque_input, self.torque_output, self.efficiency,
-                           self.expected):
+                           self.expected, self.torque_model):
                 w.writerow((row[0], *(f"{float(x):.12g}" for x in row[1:])))
 
     def summary_dict(self) -> dict[str, Any]:
@@ -698,11 +710,26 @@ class GearProbe:
                 f"{self.warnings} MuJoCo warnings")
 
 
+#: fractions of the motors' peak torque the gear probe applies (each of both signs)
+GEAR_PROBE_TORQUES = (0.2, 0.5, 0.9)
+
+
+def gear_full_loss_speed(sc: Scenario, torque_output: float) -> float:
+    """The output speed [rad/s] above which the mesh loss of an input torque ``torque_output`` [N*m] acts
+    in full: the native law caps the loss at (J/timestep)*|w| (csrc/passive.c), which a loss
+    lam*|tau_in| (lam = max(1 - eta, 1/eta_b - 1)) reaches below |w| = lam*|tau_in|*timestep/J."""
+    p = sc.plant
+    lam = max(1.0 - p.gear_efficiency, 1.0 / p.backdrive_efficiency - 1.0)
+    return lam * abs(torque_output) * sc.sim.timestep / p.reducer_side_inertia
+
+
 def gear_probe_points(sc: Scenario) -> list[tuple[float, float]]:
-    """(output speed [rad/s], fraction of the motors' peak torque [-]) of each hold: 3 speeds x both
-    signs x torque +-50 %: each speed driven and back-driven."""
-    speeds = (0.1, 0.5, 1.0)
-    return [(sw * w, st * 0.5) for w in speeds for sw in (1.0, -1.0) for st in (1.0, -1.0)]
+    """(output speed [rad/s], fraction of the motors' peak torque [-]) of each hold: 2 speeds w1, 4*w1
+    with w1 = max(0.25 rad/s, 3x :func:`gear_full_loss_speed` at the largest torque, 10x
+    ``plant.gear_loss_speed``) x both signs x torques +-:data:`GEAR_PROBE_TORQUES`: each speed driven and back-driven."""
+    top = max(GEAR_PROBE_TORQUES) * sc.plant.torque_limit_output
+    w1 = max(0.25, 3.0 * gear_full_loss_speed(sc, top), 10.0 * sc.plant.gear_loss_speed)
+    return [(sw * w, st * f) for w in (w1, 4.0 * w1) for sw in (1.0, -1.0) for f in GEAR_PROBE_TORQUES for st in (1.0, -1.0)]
 
 
 def probe_gear(sc: Scenario, settle_time: float = 0.2, window: float = 0.05,

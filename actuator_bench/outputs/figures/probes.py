@@ -75,6 +75,17 @@ def _motor_curve(sc: RunData, x: np.ndarray) -> tuple[list[tuple[np.ndarray, np.
             f"n·N·Kt·(V − Ke·N·ω)/R, ≤ n·N·Kt·I_lim ({v:g} V, {i_lim:g} A)")
 
 
+def _gear_curve(sc: RunData, x: np.ndarray) -> tuple[list[tuple[np.ndarray, np.ndarray]], str] | None:
+    eta = sc.value("plant", "gear_efficiency")
+    eta_b = sc.value("plant", "gear_backdrive_efficiency")
+    eta_b = eta if eta_b is None else eta_b
+    if eta is None or x.size == 0 or not (float(eta) > 0 and float(eta_b) > 0):
+        return None
+    grid = np.linspace(min(float(x.min()), 0.0), max(float(x.max()), 0.0), 200)
+    return ([(grid, float(eta) * grid), (grid, grid / float(eta_b))],
+            f"η·τ_in driving (η = {float(eta):g}), τ_in/η_b back-driven (η_b = {float(eta_b):g})")
+
+
 @dataclass(frozen=True)
 class ProbePlot:
     """How to plot one probe CSV: the columns, axis labels with units, and the model it is checked against.
@@ -110,6 +121,10 @@ PROBE_PLOTS: dict[str, ProbePlot] = {
         "The motors' torque against speed at full supply voltage, measured through the physics",
         "omega", "reducer output speed ω [rad/s]", "torque_measured", "motors' output torque [N·m]",
         "torque_model", "DC motor line", _motor_curve),
+    "gear": ProbePlot(
+        "The gear's output torque against its input, driving and back-driven, measured through the physics",
+        "torque_input", "mesh input torque τ_in = N·Σ motor torques [N·m]", "torque_output",
+        "output torque received [N·m]", "torque_model", "η·τ_in driving, τ_in/η_b back-driven", _gear_curve),
     "presliding": ProbePlot(
         "Pre-sliding: reducer displacement under a torque loop below breakaway, measured through the physics",
         "torque", "applied output torque [N·m] (0 → +0.8·F_s → −0.8·F_s → 0)", "displacement",
