@@ -77,13 +77,15 @@ def _motor_curve(sc: RunData, x: np.ndarray) -> tuple[list[tuple[np.ndarray, np.
 
 def _gear_curve(sc: RunData, x: np.ndarray) -> tuple[list[tuple[np.ndarray, np.ndarray]], str] | None:
     eta = sc.value("plant", "gear_efficiency")
-    eta_b = sc.value("plant", "gear_backdrive_efficiency")
-    eta_b = eta if eta_b is None else eta_b
-    if eta is None or x.size == 0 or not (float(eta) > 0 and float(eta_b) > 0):
+    back = sc.value("plant", "gear_backdrive_efficiency")
+    if eta is None or x.size == 0:
+        return None
+    eta_b = eta if back is None else back
+    if not (eta > 0 and eta_b > 0):
         return None
     grid = np.linspace(min(float(x.min()), 0.0), max(float(x.max()), 0.0), 200)
-    return ([(grid, float(eta) * grid), (grid, grid / float(eta_b))],
-            f"η·τ_in driving (η = {float(eta):g}), τ_in/η_b back-driven (η_b = {float(eta_b):g})")
+    return ([(grid, eta * grid), (grid, grid / eta_b)],
+            f"η·τ_in driving (η = {eta:g}), τ_in/η_b back-driven (η_b = {eta_b:g})")
 
 
 @dataclass(frozen=True)
