@@ -203,16 +203,102 @@ def experiment_scenario(sc: Scenario) -> Scenario:
                                metrics=dataclasses.replace(sc.metrics, settle=0.0))
 
 
+#: the reason the backlash estimate gives when the contact was not seen on both flanks (what growing the
+#: excitation answers)
+FLANKS_NOT_SEEN = "the contact was not seen on both flanks in at least three episodes"
+#: the excitation grows by this factor per new experiment (max_velocity and ramp_time alike)
+EXCITATION_GROWTH = 2.0
+#: the planned peak torque of a grown experiment stays below this share of the drive's nameplate limit
+EXCITATION_TORQUE_SHARE = 0.8
+#: the largest growth factor tried, whatever the torque allows (the experiment lasts ~this much longer)
+MAX_EXCITATION_GROWTH = 8.0
+
+
+def planned_peak_torque(sc: Scenario, max_velocity: float, ramp_time: float) -> float:
+    """The largest torque [N*m] the experiment plans from rest to ``max_velocity`` [rad/s] in a quintic ramp of
+    ``ramp_time`` [s], with the NOMINAL model (the designer's, as the servo's feed-forward): the whole train
+    accelerated at the smoothstep's peak 1.875*v/ramp plus eq (2) at max_velocity."""
+    nom = sc.nominal
+    f = nom.friction
+    jt = nom.load_inertia + nom.reducer_side_inertia(sc.plant.gear_ratio, sc.plant.motors.count)
+    return jt * 1.875 * max_velocity / ramp_time + float(tustin_friction(max_velocity, f.coulomb, f.stiction, f.viscous,
+                                                                         f.stribeck))
+
+
+def excitation_growths(sc: Scenario) -> tuple[list[float], str]:
+    """The growth factors g = 1, 2, 4, ... the experiment may run with (max_velocity*g and ramp_time*g: the same
+    peak acceleration, a g-times faster sweep across the play, ~g^2 times the relative travel of a coasting load
+    over a velocity change), and the bound that ends the list: the planned peak torque
+    (:func:`planned_peak_torque`) within :data:`EXCITATION_TORQUE_SHARE` of the drive's limit, max_velocity within
+    its key's bound, g <= :data:`MAX_EXCITATION_GROWTH`."""
+    from ..control.kinds.identification import IdentificationExperiment
+
+    g0 = sc.controller.section(IdentificationExperiment)
+    bounds = {f.name: f.metadata["le"] for f in dataclasses.fields(IdentificationExperiment)}
+    vmax_key, ramp_key = bounds["max_velocity"], bounds["ramp_time"]
+    limit = EXCITATION_TORQUE_SHARE * sc.plant.torque_limit_output
+    out, g = [1.0], EXCITATION_GROWTH
+    while True:
+        v, r = g0.max_velocity * g, g0.ramp_time * g
+        if g > MAX_EXCITATION_GROWTH:
+            why = f"growth {MAX_EXCITATION_GROWTH:g}x reached"
+        elif v > vmax_key or r > ramp_key:
+            why = f"controller.identification.max_velocity <= {vmax_key:g} rad/s and ramp_time <= {ramp_key:g} s"
+        elif planned_peak_torque(sc, v, r) > limit:
+            why = (f"a planned peak torque of {planned_peak_torque(sc, v, r):.4g} N*m would exceed "
+                   f"{EXCITATION_TORQUE_SHARE:g} x the drive's {sc.plant.torque_limit_output:.4g} N*m")
+        else:
+            out.append(g)
+            g *= EXCITATION_GROWTH
+            continue
+        return out, why
+
+
+def grown(sc: Scenario, g: float) -> Scenario:
+    """``sc`` with ``controller.identification.max_velocity`` and ``ramp_time`` multiplied by ``g``."""
+    from ..control.kinds.identification import IdentificationExperiment
+
+    c = sc.controller
+    name = next(f.name for f in dataclasses.fields(c) if type(getattr(c, f.name)) is IdentificationExperiment)
+    g0 = getattr(c, name)
+    g1 = dataclasses.replace(g0, max_velocity=g0.max_velocity * g, ramp_time=g0.ramp_time * g)
+    return dataclasses.replace(sc, controller=dataclasses.replace(c, **{name: g1}))
+
+
 def identify(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> tuple[Identified, Any]:
     """Run the experiment on ``sc``'s plant and estimate; returns (estimates, the run's result).
-    ``progress(done, total)`` is told the experiment's control steps as they run."""
+    ``progress(done, total)`` is told the experiment's control steps as they run.
+
+    When the play's contact was not seen on both flanks (a play wide for the excitation: a coasting load does
+    not cross it over the smaller velocity changes), the experiment runs again with its excitation grown
+    (:func:`excitation_growths`: max_velocity and ramp_time x2, x4, ... up to the drive's torque), and only
+    then are the play and the stiffness reported not determined, with the bound reached in the reason. The
+    estimates and the run returned are those of the last experiment; ``diagnostics["excitation"]`` lists each.
+    """
     from ..runs.runner import run_scenario
 
-    esc = experiment_scenario(sc)
-    res = run_scenario(esc, progress=progress)
-    if res.diverged is not None:
-        raise res.diverged
-    return estimate(res.traces, esc), res
+    growths, bound = excitation_growths(experiment_scenario(sc))
+    tried: list[dict[str, Any]] = []
+    for k, g in enumerate(growths):
+        esc = experiment_scenario(grown(sc, g) if g != 1.0 else sc)
+        res = run_scenario(esc, progress=progress)
+        if res.diverged is not None:
+            raise res.diverged
+        ident = estimate(res.traces, esc)
+        plan = experiment_plan(esc.controller)
+        seen = FLANKS_NOT_SEEN not in ident.half_width.reason
+        tried.append({"growth": g, "max_velocity": plan.max_velocity, "ramp_time": plan.ramp_time,
+                      "both_flanks_seen": seen, "duration": plan.duration})
+        if seen or k == len(growths) - 1:
+            break
+    ident.diagnostics["excitation"] = {"experiments": tried, "bound": bound}
+    if not seen:
+        last = tried[-1]
+        why = (f"{FLANKS_NOT_SEEN}, also with the excitation grown {last['growth']:g}x (max_velocity "
+               f"{last['max_velocity']:.4g} rad/s, ramp_time {last['ramp_time']:.4g} s); the bound: {bound}")
+        ident.half_width.reason = f"half_width: {why}"
+        ident.stiffness.reason = f"stiffness: {why}"
+    return ident, res
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -504,7 +590,7 @@ class _Estimator:
                                 "torque_noise": noise, "max_torque": cmax}
         sides = {float(v) for v in np.unique(s[idx])} if idx.size else set()
         if len(groups) < 3 or sides != {-1.0, 1.0}:
-            why = "the contact was not seen on both flanks in at least three episodes"
+            why = FLANKS_NOT_SEEN
             self.half_width = Estimate(math.nan, (math.nan, math.nan), False, f"half_width: {why}")
             self.stiffness = Estimate(math.nan, (math.nan, math.nan), False, f"stiffness: {why}")
             self.delta0 = 0.0
@@ -530,7 +616,16 @@ class _Estimator:
         j0 = kj0 / K
         self.delta0 = kd0 / K
         defl = cmax / K if K > 0 else math.nan
-        dnoise = float(np.std(np.diff(d[free])) / math.sqrt(2))
+        # the noise of the (low-passed) deflection: its scatter about a straight line over each floating half of a
+        # plateau (the load drifts relative to the reducer there, fast in a wide play: a line, not noise)
+        resid = []
+        for i in range(2 * plan.levels):
+            a, b = plan.plateau(i)
+            sel_w = self.mask(a + 0.5 * (b - a), b)
+            if int(sel_w.sum()) > 3:
+                tt = self.t[sel_w] - self.t[sel_w].mean()
+                resid.append(d[sel_w] - np.polyval(np.polyfit(tt, d[sel_w], 1), tt))
+        dnoise = float(np.std(np.concatenate(resid))) if resid else math.nan
         self.diag["contact"].update({"delta0": self.delta0, "max_deflection": defl, "deflection_noise": dnoise,
                                      "covariance": cov})
         self.half_width = Estimate(j0, _interval(j0, sdj, G - 1)).check("half_width")
