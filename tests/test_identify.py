@@ -265,3 +265,63 @@ def test_an_oscillation_in_which_the_reducer_stops_leaves_the_reducer_inertia_un
                     ("load_inertia", 14.0)):
         e = getattr(ident, name)
         assert e.determined and abs(e.value - v) < 0.1 * v and e.ci95[0] <= v <= e.ci95[1], (name, e, v)
+
+
+#: a plant off the nominal by 10-40 % in every value the experiment measures (the nominal stays as written)
+OFF_NOMINAL = ["plant.friction.coulomb=10.4", "plant.friction.stiction=1.2", "plant.friction.viscous=19.2",
+               "plant.friction.stribeck=7", "plant.load_inertia=14.5", "plant.reducer_inertia=0.011",
+               "plant.backlash.stiffness=7500"]
+
+
+def _inside(e, truth: float, widen: float = 0.5) -> bool:
+    """The truth inside the estimate's 95 % interval, widened by ``widen`` of its half-width (the intervals'
+    coverage is ~95 %, docs/identification.md: a 1.5x interval is a bar a correct estimator meets)."""
+    lo, hi = e.ci95
+    pad = widen * 0.5 * (hi - lo)
+    return lo - pad <= truth <= hi + pad
+
+
+@pytest.mark.parametrize("factor", [1.7, 3.0])
+def test_a_play_wider_than_the_nominal_is_identified_by_the_first_experiment(factor: float) -> None:
+    j0 = 0.01 * factor
+    sc = load_scenario("paper_experiment", [*OFF_NOMINAL, f"plant.backlash.half_width={j0}"], kinds=("identification",))
+    assert sc.nominal.backlash.half_width == 0.01
+    ident, _ = identify(sc)
+    assert ident.half_width.determined and ident.stiffness.determined, (ident.half_width.reason, ident.stiffness.reason)
+    assert _inside(ident.half_width, j0) and _inside(ident.stiffness, 7500.0)
+    # the experiment as given saw both flanks: no second one (the default case's numbers are unchanged)
+    ex = ident.diagnostics["excitation"]["experiments"]
+    assert len(ex) == 1 and ex[0]["both_flanks_seen"] and ex[0]["growth"] == 1.0
+
+
+def test_a_play_too_wide_for_the_experiment_grows_the_excitation() -> None:
+    """A 0.4 rad play (40x the nominal): over the velocity changes of the experiment as given a coasting load
+    does not cross it both ways; the experiment runs again with max_velocity and ramp_time doubled."""
+    sc = load_scenario("paper_experiment", [*OFF_NOMINAL, "plant.backlash.half_width=0.4"], kinds=("identification",))
+    ident, res = identify(sc)
+    ex = ident.diagnostics["excitation"]["experiments"]
+    assert [e["both_flanks_seen"] for e in ex] == [False, True]
+    assert ex[1]["max_velocity"] == pytest.approx(2.0 * ex[0]["max_velocity"])
+    assert ex[1]["ramp_time"] == pytest.approx(2.0 * ex[0]["ramp_time"])
+    assert ident.half_width.determined and _inside(ident.half_width, 0.4)
+    assert ident.stiffness.determined and _inside(ident.stiffness, 7500.0)
+    # the run returned is the grown experiment's
+    assert float(res.traces["time"][-1]) == pytest.approx(ex[1]["duration"], abs=2e-3)
+
+
+def test_a_play_beyond_the_bound_is_not_determined_and_says_why() -> None:
+    """With motors of half the torque (0.3 N*m) the experiment would plan more than 0.8x the drive's limit at twice
+    its excitation: it cannot grow, and a 1 rad play (the key's bound) is reported not determined, naming the bound."""
+    from actuator_bench.studies.identify import excitation_growths, experiment_scenario
+
+    sc = load_scenario("paper_experiment", [*OFF_NOMINAL, "plant.backlash.half_width=1.0",
+                                            "plant.motors.torque_limit=0.3"], kinds=("identification",))
+    growths, bound = excitation_growths(experiment_scenario(sc))
+    assert growths == [1.0] and "drive's" in bound
+    ident, _ = identify(sc)
+    for e in (ident.half_width, ident.stiffness):
+        assert not e.determined
+        assert "not seen on both flanks" in e.reason and "the excitation could not grow" in e.reason
+        assert "the bound: a planned peak torque" in e.reason
+    # what the data do determine still is
+    assert ident.coulomb.determined and abs(ident.coulomb.value - 10.4) < 0.02 * 10.4

@@ -294,8 +294,10 @@ def identify(sc: Scenario, progress: Callable[[int, int], None] | None = None) -
     ident.diagnostics["excitation"] = {"experiments": tried, "bound": bound}
     if not seen:
         last = tried[-1]
-        why = (f"{FLANKS_NOT_SEEN}, also with the excitation grown {last['growth']:g}x (max_velocity "
-               f"{last['max_velocity']:.4g} rad/s, ramp_time {last['ramp_time']:.4g} s); the bound: {bound}")
+        grew = (f"also with the excitation grown {last['growth']:g}x" if len(tried) > 1 else
+                "and the excitation could not grow")
+        why = (f"{FLANKS_NOT_SEEN}, {grew} (max_velocity {last['max_velocity']:.4g} rad/s, ramp_time "
+               f"{last['ramp_time']:.4g} s); the bound: {bound}")
         ident.half_width.reason = f"half_width: {why}"
         ident.stiffness.reason = f"stiffness: {why}"
     return ident, res
