@@ -627,7 +627,9 @@ class _Estimator:
             if int(sel_w.sum()) > 3:
                 tt = self.t[sel_w] - self.t[sel_w].mean()
                 resid.append(d[sel_w] - np.polyval(np.polyfit(tt, d[sel_w], 1), tt))
-        dnoise = float(np.std(np.concatenate(resid))) if resid else math.nan
+        # robust (1.4826 x the median absolute deviation): a window where the load touches a flank is not floating
+        r_all = np.concatenate(resid) if resid else np.array([math.nan])
+        dnoise = float(1.4826 * np.median(np.abs(r_all - np.median(r_all))))
         self.diag["contact"].update({"delta0": self.delta0, "max_deflection": defl, "deflection_noise": dnoise,
                                      "covariance": cov})
         self.half_width = Estimate(j0, _interval(j0, sdj, G - 1)).check("half_width")
