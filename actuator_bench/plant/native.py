@@ -1,5 +1,10 @@
-"""The plant's native MuJoCo callbacks: the Stribeck or LuGre passive force, the first-substep force
-record, and the gear-wear integral.
+"""The plant's native MuJoCo callbacks: the Stribeck or LuGre passive force, the gear's mesh loss, the
+first-substep force record, and the gear-wear integral.
+
+The mesh loss (``plant.gear_efficiency`` < 1) is the force of one more actuator, :data:`GEAR_ACTUATOR`,
+whose user bias ``mjcb_act_bias`` computes it from the motors' forces of the same step (MuJoCo
+evaluates the actuators in id order; the loss actuator is the last): see ``ab_act_bias`` in the C
+file and docs/plant.md.
 
 MuJoCo has no element for the Stribeck term of eq (2), ``alpha1*(1 - exp(-beta*|w|))*sign(w)``
 (frictionloss and damping carry the rest of the friction), so it is a passive force added by a
