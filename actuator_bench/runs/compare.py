@@ -43,7 +43,6 @@ from ..control.base import ControllerContext
 from ..control.plugins import is_import_path, is_plugin_kind
 from ..control.registry import DEFAULT_KIND, REGISTRY, compared_kinds
 from ..errors import ScenarioError, did_you_mean
-from ..judge.analysis import jsonable, loop_margins
 from ..judge.metrics import ACCEPTABLE_TEXT, UNACCEPTABLE_TEXT
 from ..outputs.files import jsonable as _jsonable
 from .runner import RunResult, plan_run, run_plan
@@ -141,6 +140,8 @@ def compare(sc: Scenario, variants: Sequence[str],
 def compare_document(results: dict[str, RunResult], scenario_name: str, status: str = "ok") -> dict[str, Any]:
     """The content of ``compare.json``: scenario, status, ranking, every variant's metrics, kind and
     linear loop (null for a plug-in)."""
+    from ..judge.analysis import jsonable, loop_margins  # python-control: imported only where the margins are computed
+
     doc: dict[str, Any] = {"scenario": scenario_name, "status": status, "ranking": ranking(results),
                            "variants": {n: _jsonable(r.metrics) for n, r in results.items()}}
     for n, r in results.items():   # each variant's linear loop on the nominal rigid and contact two-mass model
