@@ -228,7 +228,10 @@ SHORT = {"identification": (["controller.identification.levels=2", "controller.i
          # the flank switch's width at rest is felt at the reversals only where C* (~130 N*m there) does not saturate
          # the tanh; the bench encoders' noise of C* (~0.01 N*m) widens the switch only under a tighter chatter budget
          "backlash_servo": (["controller.backlash_servo.width_rest=50", "controller.backlash_servo.chatter_budget=0.001"],
-                            1.2)}
+                            1.2),
+         # (and the EMPS loop's gains in volts, sized to the paper's actuator so that its 5 V limit binds part of the time)
+         "emps": (["controller.emps.kp=10", "controller.emps.kv=20", "controller.emps.drive_gain=10",
+                   "controller.emps.limit=5"], 1.2)}
 
 
 @pytest.mark.parametrize("kind", CONTROLLER_KINDS)

@@ -37,8 +37,8 @@ from .sections import PlantConfig, Scenario
 from .validation import build_section, check_kind, field_type, is_section, validate_cross
 from .yamlio import MAX_SCENARIO_BYTES, YAMLInputError, parse_yaml, refuse_bad_text
 
-__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "read_scenario_source", "builtin_names", "with_kind",
-           "key_types", "NOMINAL_FROM_PLANT", "BUILTIN_DIR"]
+__all__ = ["Scenario", "load_scenario", "resolve_files", "scenario_from_dict", "read_scenario_source", "builtin_names",
+           "with_kind", "key_types", "NOMINAL_FROM_PLANT", "BUILTIN_DIR"]
 
 #: the built-in scenarios (``actuator-bench run NAME``)
 BUILTIN_DIR = Path(__file__).parent / "scenarios"
@@ -107,6 +107,7 @@ def _not_found(source: str | Path) -> ScenarioError:
 def read_scenario_source(source: str | Path) -> tuple[dict[str, Any], str]:
     """Raw YAML mapping of a built-in name or a file path, and where it came from.
 
+    A relative ``reference.file`` is made absolute, relative to the file's directory (:func:`resolve_files`).
     Refused, each as one :class:`ScenarioError`: a path that is not a regular file, a file larger
     than :data:`MAX_SCENARIO_BYTES`, binary or non-UTF-8 content (a ``traces.npz`` is named as
     such), YAML the loader refuses (:func:`yaml_load`), an empty document (no keys at all: only
@@ -155,7 +156,7 @@ def read_scenario_source(source: str | Path) -> tuple[dict[str, Any], str]:
     if not isinstance(raw, dict):
         raise ScenarioError("scenario", origin, f"a YAML mapping of scenario keys at the top level, not a {type(raw).__name__}")
     refuse_bad_text(raw, "")
-    return raw, origin
+    return resolve_files(raw, BUILTIN_DIR if origin.startswith("built-in:") else path.parent), origin
 
 
 def scenario_from_dict(raw: Mapping[str, Any], overrides: list[str] | tuple[str, ...] = (),
@@ -199,6 +200,15 @@ def load_scenario(source: str | Path, overrides: list[str] | tuple[str, ...] = (
     """
     raw, _ = read_scenario_source(source)
     return scenario_from_dict(raw, overrides, kinds)
+
+
+def resolve_files(raw: dict[str, Any], base: Path) -> dict[str, Any]:
+    """``raw`` with a relative ``reference.file`` made relative to ``base`` (the scenario file's directory);
+    the mapping is changed in place and returned. Other values are left to the validation."""
+    ref = raw.get("reference")
+    if isinstance(ref, dict) and isinstance(ref.get("file"), str) and ref["file"] and not Path(ref["file"]).is_absolute():
+        ref["file"] = str((base / ref["file"]).resolve())
+    return raw
 
 
 def with_kind(sc: Scenario, kind: str) -> Scenario:

@@ -81,7 +81,7 @@ import numpy as np
 from ..errors import NativeBuildError
 
 __all__ = ["install", "verify", "CallbackConflict", "configure", "library_path", "NativeBuildError", "USERDATA", "NUSERDATA",
-           "NUMERIC_STRIBECK", "NUMERIC_RECORD", "NUMERIC_LUGRE", "NUMERIC_WEAR", "SENSOR_NAME",
+           "NUMERIC_STRIBECK", "NUMERIC_RECORD", "NUMERIC_LUGRE", "NUMERIC_WEAR", "NUMERIC_BIAS", "SENSOR_NAME",
            "LUGRE_ACTUATOR", "LugreParams", "add_lugre_state", "wear_completed", "NUMERIC_GEAR", "GEAR_ACTUATOR",
            "GearParams", "add_gear_loss", "NUMERIC_CHOPPER", "CHOPPER_SLOTS", "CHOPPER_RECORDED", "add_chopper",
            "configure_chopper"]
@@ -93,6 +93,9 @@ NUMERIC_RECORD = "actuator_bench_record"
 #: numeric [dof, actuator id, sigma0 (N*m/rad), sigma1 (N*m*s/rad), alpha0, alpha1 (N*m), omega_s (rad/s)]:
 #: the LuGre bristle force on that dof, z the activation of that actuator (dof -1: off)
 NUMERIC_LUGRE = "actuator_bench_lugre"
+#: numeric [dof, bias (N*m), viscous bias (N*m*s/rad)]: qfrc_passive -= bias + viscous_bias*|w| (the asymmetric part of the
+#: friction and a constant offset; dof -1: off)
+NUMERIC_BIAS = "actuator_bench_bias"
 #: numeric [reducer dof, slack dof, k_w (rad/(N*m*rad))]: the wear integral (k_w = 0: off)
 NUMERIC_WEAR = "actuator_bench_wear"
 #: numeric [dof, loss actuator id, eta, eta_b, w_eps (rad/s), cap (N*m*s/rad), n, motor actuator ids...]: the
@@ -248,6 +251,7 @@ def add_to_spec(spec: mujoco.MjSpec) -> None:
     spec.add_numeric(name=NUMERIC_RECORD, data=[-1.0, -1.0])
     spec.add_numeric(name=NUMERIC_LUGRE, data=[-1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     spec.add_numeric(name=NUMERIC_WEAR, data=[-1.0, -1.0, 0.0])
+    spec.add_numeric(name=NUMERIC_BIAS, data=[-1.0, 0.0, 0.0])
     spec.nuserdata = max(spec.nuserdata, NUSERDATA)
     spec.add_sensor(name=SENSOR_NAME, type=mujoco.mjtSensor.mjSENS_USER, dim=1,
                     needstage=mujoco.mjtStage.mjSTAGE_ACC, datatype=mujoco.mjtDataType.mjDATATYPE_REAL)
@@ -303,16 +307,21 @@ def add_gear_loss(spec: mujoco.MjSpec, joint: str, inputs: int) -> None:
 
 
 def configure(model: mujoco.MjModel, dof_reducer: int, dof_slack: int, stribeck: tuple[float, float] | None,
-              lugre: LugreParams | None = None, wear_rate: float = 0.0, gear: GearParams | None = None,
+              lugre: LugreParams | None = None, wear_rate: float = 0.0,
+              bias: tuple[float, float] = (0.0, 0.0), gear: GearParams | None = None,
               gear_inputs: tuple[int, ...] = ()) -> None:
     """Write the callbacks' parameters and dofs into a compiled model.
 
     ``stribeck`` = (alpha1 [N*m], beta [s/rad]) of eq (2)'s Stribeck term, or None (off);
     ``lugre`` = :data:`LugreParams` (the state-holding actuator :data:`LUGRE_ACTUATOR` must exist),
-    or None (off); ``wear_rate`` = k_w [rad/(N*m*rad)] of the wear integral (0: off); ``gear`` =
+    or None (off); ``wear_rate`` = k_w [rad/(N*m*rad)] of the wear integral (0: off); ``bias`` =
+    (constant force [N*m], viscous bias [N*m*s/rad]) subtracted on the reducer dof as
+    ``bias[0] + bias[1]*|w|`` ((0, 0): off, the numeric's dof -1). ``dof_slack`` -1: no play. ``gear`` =
     :data:`GearParams` with ``gear_inputs`` the motor actuator ids feeding the mesh (the actuator
     :data:`GEAR_ACTUATOR` must exist, added by :func:`add_gear_loss`), or None (lossless).
     """
+    bn = model.numeric(NUMERIC_BIAS)
+    bn.data[:] = [float(dof_reducer), *map(float, bias)] if bias != (0.0, 0.0) else [-1.0, 0.0, 0.0]
     if gear is not None:
         eta, eta_b, w_eps, inertia = gear
         loss_id = int(model.actuator(GEAR_ACTUATOR).id)
