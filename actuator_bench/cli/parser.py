@@ -3,11 +3,11 @@ command's module (:func:`register`), which registers its handler with ``set_defa
 
 from __future__ import annotations
 
-from . import analyze, bench, check, compare, figures, identify, probe, run, sweep
+from . import analyze, bench, check, compare, figures, identify, probe, run, sweep, tune
 from .argparsing import ArgumentParser
 
 #: the commands' modules, in the order ``--help`` lists them
-COMMANDS = (run, compare, figures, sweep, analyze, bench, check, identify, probe)
+COMMANDS = (run, compare, figures, sweep, tune, analyze, bench, check, identify, probe)
 
 
 def _version() -> str:
