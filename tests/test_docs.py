@@ -135,7 +135,7 @@ def test_ci_runs_the_readme_set_up_commands_word_for_word():
     assert block, "README.md: no ```bash block under '## Set-up'"
     commands = [line for line in block.group(1).splitlines() if line.strip()]
     assert len(commands) == 2, commands
-    assert '".[test,dask,gym,docs]"' in commands[0] and "-c constraints.txt" in commands[0]
+    assert '".[test,dask,gym,docs,tune]"' in commands[0] and "-c constraints.txt" in commands[0]
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
     for command in commands:
         assert command in ci, f".ci/run does not run the README's command word for word: {command}"

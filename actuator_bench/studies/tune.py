@@ -172,7 +172,7 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
               objective: str | None = None) -> TunePlan:
     """Check every option and build the plan; each refusal is one :class:`ScenarioError` naming the option.
 
-    ``source``/``overrides``: the scenario and ``--set``; ``kind`` the kind tuned (``controller.kind`` of every
+    ``source``/``overrides``: the scenario and ``--set`` (a tuned key set there is trial 0's value); ``kind`` the kind tuned (``controller.kind`` of every
     trial); ``keys`` a subset of its tunable keys (None: all); ``trials`` >= 1; ``seed`` the sampler's (and the
     draws') seed; ``on`` one of :data:`ON`; ``random``/``n``/``objective`` the robust mode (``plant.*`` keys,
     ``n`` >= 1 draws, one of :data:`OBJECTIVES`, default ``worst``).
@@ -194,10 +194,6 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
         key = a.split("=", 1)[0].strip()
         if key == "controller.kind" or key == "controller":
             raise ScenarioError("--set", a, "--kind KIND names the kind tuned (not --set controller.kind)")
-        for t in tunables:
-            if _under(key, "controller." + t.key) or _under("controller." + t.key, key):
-                raise ScenarioError("--set", a, f"a key that is not tuned (controller.{t.key} is; leave it out of "
-                                    "--keys to hold it at a value)")
         if on == "nominal" and _under(key, "plant") and not any(_under(key, "plant." + k) for k in NAMEPLATE_KEYS):
             raise ScenarioError("--set", a, "with --on nominal, a nominal.* key (the plant is built from the nominal "
                                 "model; only the nameplate plant." + ", plant.".join(NAMEPLATE_KEYS) + " is kept), or "
