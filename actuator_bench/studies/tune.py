@@ -172,10 +172,11 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
               objective: str | None = None) -> TunePlan:
     """Check every option and build the plan; each refusal is one :class:`ScenarioError` naming the option.
 
-    ``source``/``overrides``: the scenario and ``--set`` (a tuned key set there is trial 0's value); ``kind`` the kind tuned (``controller.kind`` of every
-    trial); ``keys`` a subset of its tunable keys (None: all); ``trials`` >= 1; ``seed`` the sampler's (and the
-    draws') seed; ``on`` one of :data:`ON`; ``random``/``n``/``objective`` the robust mode (``plant.*`` keys,
-    ``n`` >= 1 draws, one of :data:`OBJECTIVES`, default ``worst``).
+    ``source``/``overrides``: the scenario and ``--set`` (a tuned key set there is trial 0's value); ``kind`` the
+    kind tuned (``controller.kind`` of every trial); ``keys`` a subset of its tunable keys (None: all);
+    ``trials`` >= 1; ``seed`` the sampler's (and the draws') seed; ``on`` one of :data:`ON`;
+    ``random``/``n``/``objective`` the robust mode (``plant.*`` keys, ``n`` >= 1 draws, one of
+    :data:`OBJECTIVES`, default ``worst``).
     """
     tunables = _select(tunable_keys(kind), keys)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
@@ -351,9 +352,9 @@ def run_tune(plan: TunePlan, progress: Callable[[float, float], None] | None = N
             params = {t.key: ot.suggest_float(t.key, t.low, t.high, log=t.log) for t in plan.keys}
         scs = [scenario_from_dict(plan.tuning, _overrides(params) + d) for d in plan.draws]
 
-        def report(k: float, n: float, _base: int = number * per) -> None:
+        def report(k: float, n: float, _base: int = number * per, _m: int = len(scs)) -> None:
             if progress is not None:
-                progress(_base + k * len(scs), total)
+                progress(_base + k * _m, total)
         metrics = [r.metrics for r in run_batch(scs, nthread=nthread, progress=report, stop=stop)]
         trial = _score(plan, number, params, metrics)
         trials.append(trial)
