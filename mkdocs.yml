@@ -38,6 +38,7 @@ nav:
       - The judge and the comparison: judge.md
       - "analyze: the loop predicted": analysis.md
       - Sweeps: sweeps.md
+      - "Tuning a kind: tune": tune.md
       - "Identify, then compensate": identification.md
       - "Identification from a recording (EMPS)": identification_emps.md
       - Your controller (Python API, plug-ins, Gymnasium): api.md

@@ -59,7 +59,7 @@ from ..runs.runner import run_scenario
 from ..runs.stop import StopRequest
 from ..runs.sweep import parse_sweep
 
-__all__ = ["ON", "OBJECTIVES", "TUNE_OUTPUTS", "TunePlan", "TuneResult", "Trial", "tunable_keys", "nominal_plant",
+__all__ = ["tunables_table", "ON", "OBJECTIVES", "TUNE_OUTPUTS", "TunePlan", "TuneResult", "Trial", "tunable_keys", "nominal_plant",
            "plan_tune", "run_tune", "rank_key", "write_tune", "NAMEPLATE_KEYS", "Q90"]
 
 #: what a trial is simulated on: the plant built from the nominal model, or the scenario's plant as given
@@ -88,6 +88,18 @@ def tunable_keys(kind: str) -> tuple[Tunable, ...]:
         why = "an experiment tracks no reference" if k.experiment else "it declares no tunable keys"
         raise ScenarioError("--kind", kind, f"a kind with tunable keys ({', '.join(tunable_kinds)}): {why}")
     return k.tunable
+
+
+def tunables_table() -> str:
+    """The Markdown table of every tracking kind's tunable keys and ranges (docs/tune.md holds it; a test keeps the
+    two equal)."""
+    lines = ["| kind | tunable keys (under `controller.`), range [their units], scale |", "|---|---|"]
+    for name in compared_kinds():
+        ts = REGISTRY[name].tunable
+        if ts:
+            keys = ", ".join(f"`{t.key}` {t.low:g}–{t.high:g}{' (log)' if t.log else ''}" for t in ts)
+            lines.append(f"| `{name}` | {keys} |")
+    return "\n".join(lines) + "\n"
 
 
 def _select(tunables: tuple[Tunable, ...], keys: Sequence[str] | None) -> tuple[Tunable, ...]:
