@@ -220,3 +220,41 @@ def test_acceptance_pid_ff_24_trials_seed_1(tmp_path):
     m = json.loads((tmp_path / "r" / "metrics.json").read_text())
     # paper_simulation's plant is its nominal model: the plant built from it is the same plant
     assert m["rms_error"] == best["rms_error"] == doc["tuned_yaml"]["tuned"]["rms_error"]
+
+
+def test_docs_tune_md_lists_the_registrys_tunable_keys():
+    from pathlib import Path
+
+    from actuator_bench.studies.tune import tunables_table
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "tune.md").read_text(encoding="utf-8")
+    assert tunables_table() in text, "docs/tune.md: regenerate the table with studies.tune.tunables_table()"
+
+
+@pytest.mark.slow
+def test_sigint_keeps_the_finished_trials_and_says_so(tmp_path):
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "t"
+    env = dict(os.environ, ACTUATOR_BENCH_PROGRESS="0.2")
+    p = subprocess.Popen([sys.executable, "-m", "actuator_bench", "tune", "paper_simulation", "--kind", "pd",
+                          "--trials", "40", "--set", "sim.duration=1.0", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
+    assert p.stderr is not None
+    t0 = time.monotonic()
+    for line in p.stderr:   # progress lines: the study is under way
+        if "%" in line and int(line.rsplit(": ", 1)[1].split("%")[0]) >= 10:
+            break
+        assert time.monotonic() - t0 < 300
+    p.send_signal(signal.SIGINT)
+    stdout, err = p.communicate(timeout=300)
+    assert p.returncode == 130, (stdout, err)
+    assert "actuator-bench: stopped by SIGINT: " in err and " of 40 trials finished (the best chosen among them)" in err
+    doc = json.loads((out / "tune.json").read_text())
+    n_done = doc["finished_trials"]
+    assert doc["stopped"] == "SIGINT" and 1 <= n_done < 40
+    assert [t["status"] for t in doc["trials"]][n_done:] in ([], ["interrupted"])
+    assert doc["best"]["number"] < n_done and doc["tuned_yaml"] is None
+    assert (out / "tuned.yaml").exists()
