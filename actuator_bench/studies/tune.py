@@ -59,8 +59,9 @@ from ..runs.runner import run_scenario
 from ..runs.stop import StopRequest
 from ..runs.sweep import parse_sweep
 
-__all__ = ["tunables_table", "ON", "OBJECTIVES", "TUNE_OUTPUTS", "TunePlan", "TuneResult", "Trial", "tunable_keys", "nominal_plant",
-           "plan_tune", "run_tune", "rank_key", "write_tune", "NAMEPLATE_KEYS", "Q90"]
+__all__ = ["ON", "OBJECTIVES", "TUNE_OUTPUTS", "NAMEPLATE_KEYS", "Q90", "TunePlan", "TuneResult", "Trial", "tunable_keys",
+           "tunables_table", "nominal_plant", "plan_tune", "run_tune", "tuned_scenario", "rank_key", "tune_document",
+           "write_tune", "write_history"]
 
 #: what a trial is simulated on: the plant built from the nominal model, or the scenario's plant as given
 ON = ("nominal", "plant")
