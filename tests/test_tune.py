@@ -101,6 +101,12 @@ def test_nominal_plant_takes_the_nominal_and_the_nameplate_only():
     assert sc.plant.backlash.damping == 0.0 and sc.plant.backlash.wear_rate == 0.0
     assert sc.plant.motors.torque_limit == 0.5          # the nameplate the controller is told
     assert sc.plant.torque_limit_output == 6 * 0.5 * 50
+    # a voltage drive: the drive conversion's constants and the peak torque Kt*current_limit are the nominal's
+    raw = parse_yaml(load_scenario("paper_simulation", ["plant.motors.drive=voltage", "plant.motors.torque_constant=0.07",
+                                                        "nominal.motors.torque_constant=0.05"]).to_yaml())
+    sc = scenario_from_dict(dict(raw, plant=nominal_plant(raw)))
+    assert sc.plant.motors.torque_constant == 0.05 and sc.plant.motors.back_emf_constant == 0.05
+    assert sc.plant.motors.peak_torque == pytest.approx(0.05 * sc.plant.motors.current_limit, rel=1e-15)
 
 
 def test_an_unacceptable_trial_never_wins():
@@ -191,7 +197,7 @@ def test_cli_tune_writes_its_files_and_tuned_yaml_reruns_to_the_bit(cli_in_proce
     (["--kind", "pd", "--trials", "0"], "--trials: expected an integer >= 1, got 0"),
     (["--kind", "pd", "--set", "controller.kind=dob"], "--kind KIND names the kind tuned"),
     (["--kind", "pd", "--set", "plant.load_inertia=12"], "with --on nominal, a nominal.* key"),
-    (["--kind", "pd", "--random", "plant.load_inertia=uniform(-3,-1)", "--n", "4"], "(draw 0 of --random"),
+    (["--kind", "pd", "--random", "plant.load_inertia=uniform(-3,-1)", "--n", "4"], "(draw 0 of --random, on the plant built from the nominal model)"),
 ])
 def test_cli_refusals_are_one_line_exit_2_and_write_nothing(cli_in_process, tmp_path, args, needle):
     out = tmp_path / "never"

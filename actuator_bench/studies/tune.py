@@ -9,7 +9,8 @@ What a trial is scored on (``on``):
 
 * ``nominal`` (the default): the plant **built from the nominal model** (:func:`nominal_plant`): the inertias,
   eq (2) friction and the backlash of ``nominal.*``, the nameplate (gear ratio, motor count, the drive and its
-  torque, voltage and current limits) and the ratings of the scenario; what the nominal model does not
+  torque, voltage and current limits; a DC-motor drive's peak torque then Kt*current_limit with the nominal Kt)
+  and the ratings of the scenario; what the nominal model does not
   describe is absent (no contact damping, no wear, no LuGre bristles, no cogging, thermal model, spread,
   faults; the drive's inductance and back-EMF constant at their defaults). The tuner then never sees a
   plant value the designer does not claim to know.
@@ -147,6 +148,8 @@ def nominal_plant(raw: Mapping[str, Any]) -> dict[str, Any]:
     if p["motors"]["drive"] != "torque":   # the drive conversion's constants, as the designer believes them
         motors["resistance"] = n["motors"]["resistance"]
         motors["torque_constant"] = n["motors"]["torque_constant"]
+        # a dcmotor's peak torque is Kt*current_limit: with the nominal Kt, from the current limit
+        motors["torque_limit"] = None
     f = n["friction"]
     out["friction"] = {"model": "tustin", **{k: f[k] for k in ("coulomb", "stiction", "viscous", "stribeck")}}
     out["backlash"] = {k: n["backlash"][k] for k in ("half_width", "stiffness")}
@@ -238,8 +241,8 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
             try:
                 scenario_from_dict(tuning, d)
             except ScenarioError as exc:
-                raise ScenarioError(exc.key, exc.value, f"{exc.expected} (draw {i} of --random; narrow the "
-                                    "distribution)") from None
+                where = "the plant built from the nominal model" if on == "nominal" else "the scenario's plant"
+                raise ScenarioError(exc.key, exc.value, f"{exc.expected} (draw {i} of --random, on {where})") from None
     if sc.plant.faults and (on == "plant" or random):
         raise ScenarioError("plant.faults", f"{len(sc.plant.faults)} entries", "[] to tune on the plant (the trials run "
                             "on mujoco.batch, which simulates no scheduled faults); or --on nominal")
