@@ -15,6 +15,7 @@ tune outputs into ``--out``.
 Usage::
 
     python scripts/fair_tune.py --scenario paper_simulation --trials 24 --seed 0 --n 16 --out runs/fair_tune
+    python scripts/fair_tune.py --score runs/tune_robust/tuned.yaml --n 16     # one scenario on the held-out plants
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ HELD_OUT = ["plant.load_inertia=uniform(7.54, 14.0)", "plant.friction.coulomb=un
             "plant.backlash.half_width=uniform(0.005, 0.02)"]
 
 
-def _held_out(scenario: object, n: int, seed: int) -> dict[str, object]:
-    res = sweep(scenario, random=HELD_OUT, n=n, seed=seed)  # type: ignore[arg-type]
+def _held_out(scenario: object, n: int, seed: int, overrides: list[str] | None = None) -> dict[str, object]:
+    res = sweep(scenario, random=HELD_OUT, n=n, seed=seed, overrides=overrides or [])  # type: ignore[arg-type]
     rows = [r for r in res.rows if r.get("status") != "interrupted"]
     ok = [r for r in rows if r.get("acceptable") is True]
     rms = [float(r["rms_error"]) for r in ok if r.get("rms_error") is not None and math.isfinite(float(r["rms_error"]))]
@@ -56,7 +57,12 @@ def main() -> None:
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="a scenario override for every run (e.g. sim.duration=2 for a quick check)")
     ap.add_argument("--out", default="runs/fair_tune")
+    ap.add_argument("--score", default=None, metavar="TUNED_YAML",
+                    help="only score this scenario (e.g. a robust tune's tuned.yaml) on the held-out plants, print JSON")
     a = ap.parse_args()
+    if a.score is not None:
+        print(json.dumps(_held_out(Path(a.score), a.n, 100, a.overrides)))
+        return
     out = Path(a.out)
     kinds = a.kinds.split(",") if a.kinds else [k for k in compared_kinds() if REGISTRY[k].tunable]
     table: dict[str, dict[str, object]] = {}
