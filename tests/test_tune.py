@@ -197,7 +197,8 @@ def test_cli_tune_writes_its_files_and_tuned_yaml_reruns_to_the_bit(cli_in_proce
     (["--kind", "pd", "--trials", "0"], "--trials: expected an integer >= 1, got 0"),
     (["--kind", "pd", "--set", "controller.kind=dob"], "--kind KIND names the kind tuned"),
     (["--kind", "pd", "--set", "plant.load_inertia=12"], "with --on nominal, a nominal.* key"),
-    (["--kind", "pd", "--random", "plant.load_inertia=uniform(-3,-1)", "--n", "4"], "(draw 0 of --random, on the plant built from the nominal model)"),
+    (["--kind", "pd", "--random", "plant.load_inertia=uniform(-3,-1)", "--n", "4"],
+     "(draw 0 of --random, on the plant built from the nominal model)"),
 ])
 def test_cli_refusals_are_one_line_exit_2_and_write_nothing(cli_in_process, tmp_path, args, needle):
     out = tmp_path / "never"
