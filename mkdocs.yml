@@ -39,6 +39,7 @@ nav:
       - "analyze: the loop predicted": analysis.md
       - Sweeps: sweeps.md
       - "Tuning a kind: tune": tune.md
+      - "The task suite and its scorecard": suite.md
       - "Identify, then compensate": identification.md
       - "Identification from a recording (EMPS)": identification_emps.md
       - Your controller (Python API, plug-ins, Gymnasium): api.md
