@@ -3,11 +3,11 @@ command's module (:func:`register`), which registers its handler with ``set_defa
 
 from __future__ import annotations
 
-from . import analyze, bench, check, compare, figures, identify, probe, replay, reproduce, run, suite, sweep
+from . import analyze, bench, check, compare, figures, identify, probe, replay, reproduce, run, suite, sweep, tune
 from .argparsing import ArgumentParser
 
 #: the commands' modules, in the order ``--help`` lists them
-COMMANDS = (run, compare, figures, sweep, suite, analyze, bench, check, identify, replay, probe, reproduce)
+COMMANDS = (run, compare, figures, sweep, suite, tune, analyze, bench, check, identify, replay, probe, reproduce)
 
 
 def _version() -> str:
