@@ -118,6 +118,9 @@ def _solve(sc, torque, t_end, breaks=()):
 
 
 def test_native_bristle_force_and_update_are_the_laws(lugre_sc):
+    from actuator_bench.plant import native
+
+    native.install()   # the callbacks this test steps (a Plant installs them; run alone, nothing else has)
     built = build_model(lugre_sc)
     m, f = built.model, lugre_sc.plant.friction
     d = mujoco.MjData(m)
