@@ -1,5 +1,5 @@
 """What the commands' handlers share: loading the scenario, the progress reporter, refusing a
-``--set`` without effect, and the lines a stopped command writes."""
+``--set`` without effect, the batched commands' executor flags, and the lines a stopped command writes."""
 
 from __future__ import annotations
 
@@ -53,3 +53,24 @@ def not_started(stop: StopRequest, what: str) -> bool:
     if stop.requested:
         stop_line(stop, f"before {what} started; nothing simulated, nothing written")
     return stop.requested
+
+
+def executor_flags(args: argparse.Namespace, what: str) -> int:
+    """Check ``--executor``/``--scheduler``/``--chunk``/``--threads`` of a batched command (``what``: its name
+    in the refusals) and return the chunk size (simulations per Dask task; 64 unless given)."""
+    if args.executor == "dask":
+        if args.scheduler is None:
+            raise ScenarioError("--scheduler", None, "the address of a Dask scheduler with --executor dask, e.g. tcp://127.0.0.1:8786")
+        if args.threads is not None:
+            raise ScenarioError("--threads", args.threads,
+                                "no --threads with --executor dask (each worker's batch uses its own CPUs)")
+    else:
+        for flag, value in (("--scheduler", args.scheduler), ("--chunk", args.chunk)):
+            if value is not None:
+                raise ScenarioError(flag, value, f"--executor dask (a local {what} has no scheduler and no chunks)")
+    chunk = 64 if args.chunk is None else args.chunk
+    if chunk < 1:
+        raise ScenarioError("--chunk", args.chunk, "an integer >= 1")
+    if args.threads is not None and args.threads < 1:
+        raise ScenarioError("--threads", args.threads, "an integer >= 1")
+    return int(chunk)

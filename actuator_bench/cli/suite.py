@@ -8,10 +8,9 @@ import os
 import sys
 from typing import Any
 
-from ..errors import ScenarioError
 from ..runs.stop import StopRequest, import_ahead
 from . import options
-from .common import not_started, note, progress, stop_line
+from .common import executor_flags, not_started, note, progress, stop_line
 from .exits import EXIT_BAD_INPUT, EXIT_OK
 
 #: what the command writes in ``--out`` (and replaces there, nothing else)
@@ -56,21 +55,7 @@ def handle(args: argparse.Namespace) -> int:
 
     stop: StopRequest = args._stop
     import_ahead("matplotlib.figure", "matplotlib.backends.backend_agg")   # the report is written also after a stop
-    if args.executor == "dask":
-        if args.scheduler is None:
-            raise ScenarioError("--scheduler", None, "the address of a Dask scheduler with --executor dask, e.g. tcp://127.0.0.1:8786")
-        if args.threads is not None:
-            raise ScenarioError("--threads", args.threads,
-                                "no --threads with --executor dask (each worker's batch uses its own CPUs)")
-    else:
-        for flag, value in (("--scheduler", args.scheduler), ("--chunk", args.chunk)):
-            if value is not None:
-                raise ScenarioError(flag, value, "--executor dask (a local suite has no scheduler and no chunks)")
-    chunk = 64 if args.chunk is None else args.chunk
-    if chunk < 1:
-        raise ScenarioError("--chunk", args.chunk, "an integer >= 1")
-    if args.threads is not None and args.threads < 1:
-        raise ScenarioError("--threads", args.threads, "an integer >= 1")
+    chunk = executor_flags(args, "suite")
     kinds = parse_kinds(args.kinds, args.controller)
     tasks = select_tasks(args.tasks)
     validate(kinds, tasks)   # every task valid for every kind, every plug-in built: before anything is removed

@@ -10,7 +10,7 @@ from typing import Any
 from ..errors import ScenarioError
 from ..runs.stop import StopRequest, import_ahead
 from . import options
-from .common import load, not_started, note, progress, stop_line
+from .common import executor_flags, load, not_started, note, progress, stop_line
 from .exits import EXIT_BAD_INPUT, EXIT_OK
 
 
@@ -54,21 +54,7 @@ def handle(args: argparse.Namespace) -> int:
         for flag, value in (("--n", args.n), ("--seed", args.seed)):
             if value is not None:
                 raise ScenarioError(flag, value, "--random KEY=normal(mu,sd)|uniform(a,b) (it applies to the random draws only)")
-    if args.executor == "dask":
-        if args.scheduler is None:
-            raise ScenarioError("--scheduler", None, "the address of a Dask scheduler with --executor dask, e.g. tcp://127.0.0.1:8786")
-        if args.threads is not None:
-            raise ScenarioError("--threads", args.threads,
-                                "no --threads with --executor dask (each worker's batch uses its own CPUs)")
-    else:
-        for flag, value in (("--scheduler", args.scheduler), ("--chunk", args.chunk)):
-            if value is not None:
-                raise ScenarioError(flag, value, "--executor dask (a local sweep has no scheduler and no chunks)")
-    chunk = 64 if args.chunk is None else args.chunk
-    if chunk < 1:
-        raise ScenarioError("--chunk", args.chunk, "an integer >= 1")
-    if args.threads is not None and args.threads < 1:
-        raise ScenarioError("--threads", args.threads, "an integer >= 1")
+    chunk = executor_flags(args, "sweep")
     spec = parse_sweep(args.grid, args.random, 0 if args.n is None else args.n, 0 if args.seed is None else args.seed)
     # validates the base scenario and --set: a controller key is accepted when a variant's kind reads it (as in
     # compare and in the Python sweep), e.g. controller.params with --grid controller.kind=pd,./file.py:Name
