@@ -236,3 +236,70 @@ def test_dask_executor_gives_the_same_results_as_local(tmp_path):
     a, b = (json.loads((tmp_path / d / "suite.json").read_text()) for d in ("local", "dask"))
     assert a["results"] == b["results"] and a["score"] == b["score"] and a["ranking"] == b["ranking"]
     assert b["timing"]["executor"] == "dask"
+
+
+# ------------------------------------------------------------------------------------------- tuned kinds
+
+
+def _tune_json(path, kind: str, scenario: str, params: dict, **extra) -> str:
+    """A tune.json as `actuator-bench tune` writes it (the fields the suite reads), in its own directory."""
+    path.mkdir(parents=True, exist_ok=True)
+    doc = {"scenario": scenario, "overrides": [], "kind": kind, "on": "nominal", "seed": 0, "objective": "rms",
+           "random": [], "best": {"number": 3, "params": params, "rms_error": 0.001, "acceptable": True},
+           "trials": [{}] * 4, "stopped": None, "finished_trials": 4}
+    doc.update(extra)
+    (path / "tune.json").write_text(json.dumps(doc))
+    return str(path)
+
+
+def test_a_tuned_kind_runs_its_tunes_values_on_each_base_and_each_cell_is_run_with_them(tmp_path, cli_in_process):
+    """``--tuned``: the values of a tune on paper_experiment go to the tasks built on it (the two CHEAP tasks);
+    each KIND@tuned cell is, bit for bit, ``run`` of the task with ``controller.*`` set to those values (the
+    command suite.json records), and differs from the kind at its defaults (the values were applied)."""
+    bw = 2.5   # [Hz]: pid_ff's rule gives 1.21 Hz on this plant
+    tune = _tune_json(tmp_path / "t_exp", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": bw})
+    out = tmp_path / "out"
+    r = cli_in_process("suite", "--kinds", "pd,pid_ff", "--tasks", CHEAP, "--tuned", tune, "--out", out)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "suite.json").read_text())
+    assert set(doc["results"]) == {"pd", "pid_ff", "pid_ff@tuned"} and doc["kinds"]["pid_ff@tuned"] == "pid_ff"
+    t = doc["tuned"]["pid_ff@tuned"]
+    assert t["kind"] == "pid_ff" and t["tunes"][0]["params"] == {"pid.bandwidth_hz": bw} and t["tunes"][0]["on"] == "nominal"
+    from actuator_bench.config.scenario import load_scenario
+
+    for task in select_tasks(CHEAP):
+        alone = run_scenario(load_scenario(task.scenario, [*task.overrides, "controller.kind=pid_ff",
+                                                           f"controller.pid.bandwidth_hz={bw}"])).metrics
+        cell = doc["results"]["pid_ff@tuned"][task.name]
+        assert alone["rms_error"] == cell["rms_error"] and alone["acceptable"] == cell["acceptable"], task.name
+        assert cell["rms_error"] != doc["results"]["pid_ff"][task.name]["rms_error"], task.name
+        assert t["commands"][task.name].endswith(f"--set controller.kind=pid_ff --set controller.pid.bandwidth_hz={bw!r}")
+        assert cell["rms_vs_pd"] == cell["rms_error"] / doc["results"]["pd"][task.name]["rms_error"]
+    assert "pid_ff@tuned" in doc["ranking"] and "tuned on the nominal model" in r.stdout
+
+
+@pytest.mark.parametrize("make, tasks, hint", [
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_simulation", {"pid.bandwidth_hz": 2.0})], "sine,sine_bench",
+     "a tune of pid_ff on paper_experiment too"),
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": 2.0}),
+                _tune_json(p / "b", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": 3.0})], CHEAP,
+     "one tune of pid_ff per base"),
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_simulation", {"pid.bandwidth_hz": 2.0})], CHEAP,
+     "a tune on a base scenario of the tasks"),
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": 2.0}, stopped="SIGINT")], CHEAP,
+     "a finished tune"),
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_experiment", {}, best=None)], CHEAP, "a tune with a best trial"),
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_experiment", {"kp": 100.0})], CHEAP, "a tunable key of pid_ff"),
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": -1.0})], CHEAP, "pid.bandwidth_hz"),
+    (lambda p: [_tune_json(p / "a", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": 2.0}, on="truth")], CHEAP,
+     "nominal or plant"),
+    (lambda p: [str(p / "missing")], CHEAP, "a directory written by actuator-bench tune"),
+])
+def test_a_bad_tuned_entry_is_refused_in_one_line_and_nothing_is_written(tmp_path, cli_in_process, make, tasks, hint):
+    args = [a for path in make(tmp_path) for a in ("--tuned", path)]
+    out = tmp_path / "out"
+    r = cli_in_process("suite", "--kinds", "pd", "--tasks", tasks, *args, "--out", out)
+    assert r.returncode == 2, r.stdout
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--tuned" in lines[0] and hint in lines[0] and "Traceback" not in r.stderr, r.stderr
+    assert not out.exists()

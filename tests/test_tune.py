@@ -182,6 +182,13 @@ def test_cli_tune_writes_its_files_and_tuned_yaml_reruns_to_the_bit(cli_in_proce
     assert m["rms_error"] == doc["best"]["rms_error"]
     rows = (out / "trials.csv").read_text().splitlines()
     assert rows[0] == "number,controller.kp,controller.kd,rms_error,acceptable,status,violations" and len(rows) == 4
+    # the suite reads this output as it is (suite --tuned DIR): the best values, what they were tuned on
+    from actuator_bench.runs.suite import read_tune
+
+    assert doc["overrides"] == ["sim.duration=2.0"] and doc["scenario"] == "paper_simulation"
+    kind, tune = read_tune(str(out))
+    assert kind == "pd" and tune.on == "plant" and tune.scenario == "paper_simulation"
+    assert dict(tune.params) == doc["best"]["params"] and tune.doc["tune_overrides"] == ["sim.duration=2.0"]
 
 
 @pytest.mark.parametrize("args, needle", [

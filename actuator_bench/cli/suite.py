@@ -25,6 +25,10 @@ def register(sub: Any) -> None:
                     help="built-in controller kinds (default: all but the experiment kinds; pd, the baseline, always runs)")
     sp.add_argument("--controller", action="append", default=[], metavar="PLUGIN",
                     help="a plug-in controller (package.module:Name, path/to/file.py:Name or an entry point); repeatable")
+    sp.add_argument("--tuned", action="append", default=[], metavar="DIR",
+                    help="a built-in kind with the values an `actuator-bench tune` run found (its --out DIR or tune.json; "
+                         "one tune per base scenario of the tasks, set on the tasks built on it); runs as KIND@tuned; "
+                         "repeatable")
     sp.add_argument("--tasks", default=None, metavar="T,...",
                     help="a subset of the suite's tasks (default: all; a subset's score is not the suite's)")
     options.out(sp, "output directory (default runs/suite)")
@@ -51,23 +55,24 @@ def _cut_text(doc: dict[str, Any]) -> str:
 
 def handle(args: argparse.Namespace) -> int:
     from ..outputs.files import atomic_write_text, clear_outputs, ensure_writable_dir, output_dir, replaced_line, write_json
-    from ..runs.suite import format_scorecard, parse_kinds, run_suite, select_tasks, suite_document, validate
+    from ..runs.suite import format_scorecard, parse_kinds, read_tuned, run_suite, select_tasks, suite_document, validate
 
     stop: StopRequest = args._stop
     import_ahead("matplotlib.figure", "matplotlib.backends.backend_agg")   # the report is written also after a stop
     chunk = executor_flags(args, "suite")
     kinds = parse_kinds(args.kinds, args.controller)
     tasks = select_tasks(args.tasks)
-    validate(kinds, tasks)   # every task valid for every kind, every plug-in built: before anything is removed
+    tuned = read_tuned(args.tuned, tasks)
+    validate(kinds, tasks, tuned)   # every task valid for every kind, every plug-in built: before anything is removed
     out = output_dir(args.out, "", "suite")
     if not_started(stop, "the suite"):
         return stop.exit_status
     ensure_writable_dir(out, create=True)
     note(replaced_line(out, clear_outputs(out, SUITE_OUTPUTS)))
-    bar = progress(args, f"suite ({len(kinds)} kinds x {len(tasks)} tasks)", delay=0.5)
+    bar = progress(args, f"suite ({len(kinds) + len(tuned)} kinds x {len(tasks)} tasks)", delay=0.5)
     try:
         run = run_suite(kinds, tasks, executor=args.executor, scheduler=args.scheduler, chunk=chunk,
-                        nthread=args.threads, progress=bar, stop=stop)
+                        nthread=args.threads, progress=bar, stop=stop, tuned=tuned)
     finally:
         bar.close()
     doc = suite_document(run, os.getloadavg())

@@ -12,7 +12,13 @@ output shaft, inertias [kg*m^2].
 (:func:`actuator_bench.runs.batch.group_key`) on ``mujoco.batch`` (:func:`~actuator_bench.runs.batch.run_batch`,
 bit-identical to ``run``), the tasks with scheduled faults and the plug-ins one at a time
 (:func:`~actuator_bench.runs.runner.run_scenario`), locally or on a Dask cluster. ``pd`` always runs: it is
-the baseline of ``rms_vs_pd`` (its own is exactly 1).
+the baseline of ``rms_vs_pd`` (its own is exactly 1), at its defaults.
+
+A kind can also run with **tuned values** (``suite --tuned DIR``, :class:`Tuned`, :func:`read_tuned`): the
+``best`` values of ``actuator-bench tune`` runs (their ``tune.json``), one tune per base scenario of the
+tasks, set on every task built on that base. It is labelled ``KIND@tuned`` (beside the kind at its defaults
+when that runs too); suite.json's ``tuned`` says where each value came from and what it was tuned on
+(``nominal``: the plant built from the nominal model; ``plant``: the plant's truth).
 
 :func:`suite_document` is ``suite.json``: ``version``, ``tasks``, ``results[kind][task]`` (``rms_error``
 [rad], ``rms_vs_pd`` [-], ``acceptable`` (physically acceptable: the judge's verdict, not a score of
@@ -31,12 +37,14 @@ Example
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import resource
 import time as _time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -91,10 +99,18 @@ class Task:
         """The task's scenario (the base's controller kind, ``pd``; :func:`with_kind` sets another)."""
         return load_scenario(self.scenario, list(self.overrides))
 
-    def command(self, kind: str = "K") -> str:
-        """The ``actuator-bench run`` command line that reproduces the task for ``kind``."""
-        sets = " ".join(f"--set '{o}'" if any(c in o for c in " {}[]:,") else f"--set {o}" for o in self.overrides)
-        return f"actuator-bench run {self.scenario} {sets} --set controller.kind={kind}".replace("  ", " ")
+    def command(self, kind: str = "K", extra: Sequence[str] = ()) -> str:
+        """The ``actuator-bench run`` command line that reproduces the task for ``kind`` (with ``extra``
+        ``controller.*`` overrides: a tuned kind's values)."""
+        sets = " ".join(f"--set '{o}'" if any(c in o for c in " {}[]:,") else f"--set {o}"
+                        for o in (*self.overrides, f"controller.kind={kind}", *extra))
+        return f"actuator-bench run {self.scenario} {sets}".replace("  ", " ")
+
+    def scenario_for(self, kind: str, extra: Sequence[str] = ()) -> Scenario:
+        """The task's scenario run by ``kind`` (validated for it), with ``extra`` ``controller.*`` overrides."""
+        if not extra:
+            return with_kind(self.load(), kind)
+        return load_scenario(self.scenario, [*self.overrides, f"controller.kind={kind}", *extra])
 
 
 SIM, EXP = "paper_simulation", "paper_experiment"
@@ -218,6 +234,144 @@ def parse_kinds(text: str | None, plugins: Sequence[str] = ()) -> list[str]:
     return [BASELINE] + [n for n in names if n != BASELINE]
 
 
+#: the label of a kind run with tuned values in suite.json: ``KIND`` + this suffix
+TUNED_SUFFIX = "@tuned"
+
+
+@dataclass(frozen=True)
+class Tune:
+    """The tuned values one ``actuator-bench tune`` run found (its ``tune.json``), as the suite uses them.
+
+    Attributes
+    ----------
+    source : str
+        The tune.json read.
+    scenario : str
+        The scenario the tune ran (tune.json ``scenario``): the values are set on the tasks built on it.
+    on : str
+        What its trials were simulated on: ``nominal`` (the plant built from the nominal model) or
+        ``plant`` (the scenario's plant: the plant's truth).
+    params : tuple of (str, float or None)
+        The best trial's values (key under ``controller.``; None keeps the kind's own rule).
+    doc : dict
+        The rest of the record kept in suite.json (seed, trials, objective, the tune's own ``--set``, the
+        best trial's number and rms error [rad] on the tuned scenario).
+    """
+
+    source: str
+    scenario: str
+    on: str
+    params: tuple[tuple[str, float | None], ...]
+    doc: Mapping[str, Any]
+
+    def overrides(self) -> tuple[str, ...]:
+        """The ``controller.*`` overrides that set the values (as tune's tuned.yaml does)."""
+        return tuple(f"controller.{k}={v!r}" for k, v in self.params if v is not None)
+
+
+@dataclass(frozen=True)
+class Tuned:
+    """A kind run with tuned values: one :class:`Tune` per base scenario of the tasks (``suite --tuned``)."""
+
+    kind: str
+    tunes: tuple[Tune, ...]
+
+    @property
+    def label(self) -> str:
+        """Its label in suite.json (``KIND@tuned``)."""
+        return self.kind + TUNED_SUFFIX
+
+    def overrides(self, task: Task) -> tuple[str, ...]:
+        """The overrides of ``task``: those of the tune of the task's base scenario."""
+        for t in self.tunes:
+            if t.scenario == task.scenario:
+                return t.overrides()
+        raise ScenarioError("--tuned", self.kind, f"a tune of {self.kind} on {task.scenario} (task {task.name} is built on it)")
+
+    def document(self, tasks: Sequence[Task]) -> dict[str, Any]:
+        """suite.json's ``tuned[label]``: the kind, each tune's record, and the ``run`` command of every task."""
+        return {"kind": self.kind,
+                "tunes": [{"source": t.source, "scenario": t.scenario, "on": t.on, "params": dict(t.params), **t.doc}
+                          for t in self.tunes],
+                "commands": {task.name: task.command(self.kind, self.overrides(task)) for task in tasks}}
+
+
+def _tune_file(path: str) -> Path:
+    p = Path(path)
+    return p / "tune.json" if p.is_dir() else p
+
+
+def read_tune(path: str) -> tuple[str, Tune]:
+    """The kind and the :class:`Tune` of one tune output (its directory or its tune.json); each refusal is one
+    :class:`ScenarioError` for ``--tuned`` naming the file and what is allowed."""
+    f = _tune_file(path)
+    try:
+        doc = json.loads(f.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError("--tuned", path, "a directory written by actuator-bench tune (with its tune.json) or that "
+                            "tune.json") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ScenarioError("--tuned", str(f), f"a readable tune.json (JSON: {exc})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("kind"), str) or not isinstance(doc.get("scenario"), str):
+        raise ScenarioError("--tuned", str(f), "a tune.json of actuator-bench tune (with 'kind', 'scenario', 'best')")
+    kind = doc["kind"]
+    if kind not in REGISTRY or REGISTRY[kind].experiment:
+        raise ScenarioError("--tuned", str(f), f"a tune of a built-in tracking kind ({', '.join(builtin_kinds())}), "
+                            f"not kind {kind!r}")
+    if doc.get("stopped") is not None:
+        raise ScenarioError("--tuned", str(f), f"a finished tune (this one was stopped by {doc['stopped']} after "
+                            f"{doc.get('finished_trials')} trials: its best is not the study's)")
+    best = doc.get("best")
+    if not isinstance(best, dict) or not isinstance(best.get("params"), dict):
+        raise ScenarioError("--tuned", str(f), f"a tune with a best trial (none of its {len(doc.get('trials') or [])} "
+                            f"trials of {kind} was physically acceptable: no tuned values to score)")
+    declared = [t.key for t in REGISTRY[kind].tunable]
+    params: list[tuple[str, float | None]] = []
+    for key, value in best["params"].items():
+        if key not in declared:
+            raise ScenarioError("--tuned", f"{f}: best.params.{key}", f"a tunable key of {kind} ({', '.join(declared)})")
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                  or not math.isfinite(value)):
+            raise ScenarioError("--tuned", f"{f}: best.params.{key}={value!r}", "a finite number or null")
+        params.append((key, None if value is None else float(value)))
+    on = doc.get("on")
+    if on not in ("nominal", "plant"):
+        raise ScenarioError("--tuned", f"{f}: on={on!r}", "nominal or plant")
+    record = {"seed": doc.get("seed"), "trials": len(doc.get("trials") or []), "objective": doc.get("objective"),
+              "random": doc.get("random") or [], "tune_overrides": doc.get("overrides"),
+              "best_trial": best.get("number"), "best_rms_error": best.get("rms_error")}
+    return kind, Tune(str(f), doc["scenario"], on, tuple(params), record)
+
+
+def read_tuned(paths: Sequence[str], tasks: Sequence[Task]) -> list[Tuned]:
+    """The tuned kinds of ``--tuned`` paths (:func:`read_tune`), in the order first named: each kind needs one
+    tune per base scenario of ``tasks`` (two tunes of a kind on one base, a tune on a scenario no task is built
+    on, or a base without a tune are refused, one line each)."""
+    bases = list(dict.fromkeys(t.scenario for t in tasks))
+    by_kind: dict[str, list[Tune]] = {}
+    for path in paths:
+        kind, tune = read_tune(path)
+        if tune.scenario not in bases:
+            raise ScenarioError("--tuned", tune.source, f"a tune on a base scenario of the tasks ({', '.join(bases)}); "
+                                f"this one tuned {tune.scenario}")
+        same = [t for t in by_kind.get(kind, []) if t.scenario == tune.scenario]
+        if same:
+            raise ScenarioError("--tuned", tune.source, f"one tune of {kind} per base scenario ({same[0].source} is "
+                                f"already a tune of {kind} on {tune.scenario})")
+        by_kind.setdefault(kind, []).append(tune)
+    out = []
+    for kind, tunes in by_kind.items():
+        have = {t.scenario for t in tunes}
+        for base in bases:
+            if base not in have:
+                names = [t.name for t in tasks if t.scenario == base]
+                raise ScenarioError("--tuned", kind, f"a tune of {kind} on {base} too (the tasks {', '.join(names)} are "
+                                    f"built on it): actuator-bench tune {base} --kind {kind} ...; or --tasks without them")
+        order = {b: i for i, b in enumerate(bases)}
+        out.append(Tuned(kind, tuple(sorted(tunes, key=lambda t: order[t.scenario]))))
+    return out
+
+
 def geo_mean(values: Sequence[float]) -> float:
     """exp(mean(log x)) of positive finite ``values`` (NaN when there are none)."""
     xs = [float(x) for x in values]
@@ -267,7 +421,8 @@ class Cell:
 @dataclass
 class SuiteRun:
     """What :func:`run_suite` produced: the kinds (label -> kind), the tasks, the cells
-    (``cells[label][task]``), whether a stop cut it, and its wall and CPU time [s]."""
+    (``cells[label][task]``), whether a stop cut it, its wall and CPU time [s], and the tuned kinds (label ->
+    :class:`Tuned`)."""
 
     kinds: dict[str, str]
     tasks: tuple[Task, ...]
@@ -276,6 +431,7 @@ class SuiteRun:
     wall_s: float = 0.0
     cpu_s: float = 0.0
     executor: str = "local"
+    tuned: dict[str, Tuned] = field(default_factory=dict)
 
 
 def _not_started() -> Cell:
@@ -302,16 +458,16 @@ def _labels(kinds: Sequence[str]) -> list[str]:
     return variant_labels(kinds)
 
 
-Job = tuple[Task, str]   # (task, kind)
+Job = tuple[Task, str, tuple[str, ...]]   # (task, kind, controller.* overrides: a tuned kind's values)
 
 
 def run_jobs(jobs: Sequence[Job], nthread: int | None = None, progress: ProgressFn | None = None,
              stop: StopRequest | None = None) -> list[Cell]:
-    """Run (task, kind) jobs: those of built-in kinds on tasks without scheduled faults on ``mujoco.batch``,
+    """Run (task, kind, overrides) jobs: those of built-in kinds on tasks without scheduled faults on ``mujoco.batch``,
     a batch per model structure (:func:`~actuator_bench.runs.batch.group_key`), the others one at a time;
     results in job order. ``progress(done, total)`` in simulated control steps of all the jobs."""
     stop = stop if stop is not None else StopRequest()
-    scs = [with_kind(task.load(), kind) for task, kind in jobs]
+    scs = [task.scenario_for(kind, extra) for task, kind, extra in jobs]
     groups: dict[tuple, list[int]] = {}
     single: list[int] = []
     for i, sc in enumerate(scs):
@@ -356,8 +512,8 @@ def _dask_units(jobs: Sequence[Job], chunk: int) -> list[list[int]]:
     ``chunk``, each other job alone."""
     groups: dict[tuple, list[int]] = {}
     units: list[list[int]] = []
-    for i, (task, kind) in enumerate(jobs):
-        sc = with_kind(task.load(), kind)
+    for i, (task, kind, extra) in enumerate(jobs):
+        sc = task.scenario_for(kind, extra)
         if kind in REGISTRY and not sc.plant.faults:
             groups.setdefault(group_key(sc), []).append(i)
         else:
@@ -373,15 +529,21 @@ def _cpu_seconds() -> float:
     return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
 
-def validate(kinds: Sequence[str], tasks: Sequence[Task]) -> None:
-    """Every task valid for every kind and every plug-in built once (a bad one raises here, before
-    anything runs or anything is written)."""
+def validate(kinds: Sequence[str], tasks: Sequence[Task], tuned: Sequence[Tuned] = ()) -> None:
+    """Every task valid for every kind and every tuned kind, and every plug-in built once (a bad one raises
+    here, before anything runs or anything is written)."""
     if not tasks:
         raise ScenarioError("--tasks", "", "at least one task")
     for task in tasks:
         sc = task.load()
         for kind in kinds:
             with_kind(sc, kind)
+        for tk in tuned:
+            try:
+                task.scenario_for(tk.kind, tk.overrides(task))
+            except ScenarioError as exc:
+                src = next((t.source for t in tk.tunes if t.scenario == task.scenario), tk.kind)
+                raise ScenarioError(f"--tuned {src} (task {task.name}): {exc.key}", exc.value, exc.expected) from None
     for kind in kinds:
         if kind not in REGISTRY:
             plan_run(with_kind(tasks[0].load(), kind))
@@ -389,8 +551,10 @@ def validate(kinds: Sequence[str], tasks: Sequence[Task]) -> None:
 
 def run_suite(kinds: Sequence[str], tasks: Sequence[Task] = TASKS, *, executor: str = "local",
               scheduler: str | None = None, chunk: int = 64, nthread: int | None = None,
-              progress: ProgressFn | None = None, stop: StopRequest | None = None) -> SuiteRun:
-    """Run every kind (``pd`` first, added if missing) on every task; see the module docstring.
+              progress: ProgressFn | None = None, stop: StopRequest | None = None,
+              tuned: Sequence[Tuned] = ()) -> SuiteRun:
+    """Run every kind (``pd`` first, added if missing) and every tuned kind (after them, labelled
+    ``KIND@tuned``) on every task; see the module docstring.
 
     Every scenario is validated and every plug-in built once before anything runs (a bad one fails
     first). ``executor="dask"`` sends the jobs to the Dask scheduler at ``scheduler`` (batchable jobs in
@@ -400,10 +564,12 @@ def run_suite(kinds: Sequence[str], tasks: Sequence[Task] = TASKS, *, executor: 
     kinds = [BASELINE] + [k for k in kinds if k != BASELINE]
     if executor == "dask":   # plug-in file paths are the caller's: absolute before they travel
         kinds = [canonical_kind(k) if is_import_path(k) else k for k in kinds]
-    labels = _labels(kinds)
+    labels = _labels(kinds) + [tk.label for tk in tuned]
     tasks = tuple(tasks)
-    validate(kinds, tasks)
-    jobs: list[Job] = [(task, kind) for kind in kinds for task in tasks]
+    validate(kinds, tasks, tuned)
+    jobs: list[Job] = [(task, kind, ()) for kind in kinds for task in tasks]
+    jobs += [(task, tk.kind, tk.overrides(task)) for tk in tuned for task in tasks]
+    job_labels = [labels[i] for i in range(len(kinds)) for _ in tasks] + [tk.label for tk in tuned for _ in tasks]
     t0, c0 = _time.perf_counter(), _cpu_seconds()
     if executor == "local":
         cells = run_jobs(jobs, nthread=nthread, progress=progress, stop=stop)
@@ -425,9 +591,10 @@ def run_suite(kinds: Sequence[str], tasks: Sequence[Task] = TASKS, *, executor: 
     if executor == "dask":   # the workers' CPU time is not this process's: not measured here
         cpu = math.nan
     table: dict[str, dict[str, Cell]] = {label: {} for label in labels}
-    for (task, kind), cell in zip(jobs, cells):
-        table[labels[kinds.index(kind)]][task.name] = cell
-    return SuiteRun(dict(zip(labels, kinds)), tasks, table, stop.requested, wall, cpu, executor)
+    for (task, _, _), label, cell in zip(jobs, job_labels, cells):
+        table[label][task.name] = cell
+    return SuiteRun(dict(zip(labels, [*kinds, *(tk.kind for tk in tuned)])), tasks, table, stop.requested, wall, cpu,
+                    executor, {tk.label: tk for tk in tuned})
 
 
 # ------------------------------------------------------------------------------------------------ scoring
@@ -525,6 +692,7 @@ def suite_document(run: SuiteRun, load: tuple[float, float, float] | None = None
                    "description": t.description, "command": t.command()} for t in run.tasks],
         "categories": list(dict.fromkeys(t.category for t in run.tasks)),
         "kinds": dict(run.kinds),
+        "tuned": {label: tk.document(run.tasks) for label, tk in run.tuned.items()},
         "baseline": BASELINE,
         "results": results,
         "score": scores,
@@ -565,4 +733,9 @@ def format_scorecard(doc: Mapping[str, Any]) -> str:
                     f"{'-' if g is None else f'{g:.3g}':>34}")
     for k, why in doc["not_ranked"].items():
         rows.append(f"{'-':>4}  {k:<18} not ranked: {why}")
+    for label, t in (doc.get("tuned") or {}).items():
+        for tune in t["tunes"]:
+            values = ", ".join(f"{k}={'rule' if v is None else f'{v:.4g}'}" for k, v in tune["params"].items())
+            on = "the nominal model" if tune["on"] == "nominal" else "the plant's truth"
+            rows.append(f"{label}: on the tasks of {tune['scenario']}, tuned on {on} ({values}; {tune['source']})")
     return "\n".join(rows)

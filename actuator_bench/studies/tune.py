@@ -176,6 +176,7 @@ class TunePlan:
     draws: list[list[str]] = field(default_factory=lambda: [[]])
     objective: str = "rms"
     defaults: dict[str, Any] = field(default_factory=dict)
+    overrides: tuple[str, ...] = ()     # the --set overrides of the scenario as given
 
     @property
     def steps_per_trial(self) -> int:
@@ -248,7 +249,7 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
                             "on mujoco.batch, which simulates no scheduled faults); or --on nominal")
     defaults = {t.key: _lookup(sc.controller, t.key) for t in tunables}
     return TunePlan(sc, given, tuning, kind, tunables, trials, seed, on, tuple(random), draws,
-                    (objective or "worst") if random else "rms", defaults)
+                    (objective or "worst") if random else "rms", defaults, tuple(overrides))
 
 
 def _lookup(obj: Any, dotted: str) -> Any:
@@ -425,6 +426,7 @@ def tune_document(res: TuneResult) -> dict[str, Any]:
                  "q90": f"the {int(100 * Q90)}th percentile (numpy, linear) of the plant draws' rms_error"}[plan.objective]
     doc: dict[str, Any] = {
         "scenario": plan.scenario.name,
+        "overrides": list(plan.overrides),
         "kind": plan.kind,
         "tunable": _tunables_doc(plan),
         "sampler": f"optuna.samplers.TPESampler(seed={plan.seed}) (optuna {optuna.__version__}); trial 0: the "
