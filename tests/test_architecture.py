@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import ast
-import re
+import functools
+import importlib.util
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import pytest
@@ -11,44 +12,76 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1] / "actuator_bench"
 
 
-def _modules() -> dict[str, Path]:
-    out = {}
-    for f in ROOT.rglob("*.py"):
-        parts = f.relative_to(ROOT.parent).with_suffix("").parts
-        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-        out[name] = f
-    return out
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(f"_arch_{name}", ROOT.parent / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def import_graph() -> dict[str, set[str]]:
+#: scripts/rooms_table.py: the import graph (also the docs' Rooms table, generated from it at build)
+ROOMS = _script("rooms_table")
+
+
+@functools.cache
+def _parsed() -> tuple[dict[str, frozenset[str]], dict[str, frozenset[str]]]:
+    """``scripts/rooms_table.py``'s reading of the package: its import graph and each module's outside imports,
+    parsed once per test session (the package does not change meanwhile; frozen, so no test can alter it)."""
+    graph, external = ROOMS.imports()
+    return ({m: frozenset(d) for m, d in graph.items()}, {m: frozenset(d) for m, d in external.items()})
+
+
+def import_graph() -> dict[str, frozenset[str]]:
     """module -> the package modules it imports anywhere in its source (module level or inside functions)."""
-    mods = _modules()
-    graph: dict[str, set[str]] = {m: set() for m in mods}
-    for m, f in mods.items():
-        package = m if f.name == "__init__.py" else m.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(f.read_text(), str(f))):
-            if isinstance(node, ast.ImportFrom):
-                if node.level:
-                    base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                    target = ".".join(base + ([node.module] if node.module else []))
-                else:
-                    target = node.module or ""
-                # "from pkg import sub" is an edge to the submodule; "from mod import name" to the module
-                names = [f"{target}.{a.name}" if f"{target}.{a.name}" in mods else target for a in node.names]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
+    return _parsed()[0]
+
+
+def _components(graph: Mapping[str, Iterable[str]]) -> dict[str, int]:
+    """module -> the index of its strongly connected component (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    comp: dict[str, int] = {}
+    stack: list[str] = []
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        while work:
+            node, it = work[-1]
+            for nxt in it:
+                if nxt not in index:
+                    index[nxt] = low[nxt] = len(index)
+                    stack.append(nxt)
+                    work.append((nxt, iter(sorted(graph.get(nxt, ())))))
+                    break
+                if nxt not in comp:
+                    low[node] = min(low[node], index[nxt])
             else:
-                continue
-            graph[m] |= {n for n in names if n in mods and n != m}
-    return graph
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    while True:
+                        m = stack.pop()
+                        comp[m] = index[node]
+                        if m == node:
+                            break
+    return comp
 
 
-def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """Every elementary cycle, each reported once from its smallest module name."""
+def cycles(graph: Mapping[str, Iterable[str]]) -> list[list[str]]:
+    """Every elementary cycle, each reported once from its smallest module name.
+
+    A cycle never leaves a strongly connected component, so the walk follows only the edges inside one:
+    the same cycles as walking every path, without enumerating the paths of the acyclic rest."""
+    comp = _components(graph)
+    inside = {m: sorted(n for n in graph[m] if comp.get(n) == comp[m]) for m in graph}
     found: list[list[str]] = []
 
     def walk(start: str, node: str, path: list[str]) -> None:
-        for nxt in sorted(graph[node]):
+        for nxt in inside[node]:
             if nxt == start:
                 found.append(path + [start])
             elif nxt > start and nxt not in path:
@@ -59,7 +92,7 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-def reach(graph: dict[str, set[str]], start: str) -> set[str]:
+def reach(graph: Mapping[str, Iterable[str]], start: str) -> set[str]:
     """Every module reachable from ``start`` (itself excluded unless on a cycle)."""
     seen: set[str] = set()
     todo = list(graph.get(start, ()))
@@ -74,6 +107,9 @@ def reach(graph: dict[str, set[str]], start: str) -> set[str]:
 def test_the_cycle_finder_finds_a_planted_cycle() -> None:
     g = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert cycles(g) == [["a", "b", "c", "a"]]
+    # two cycles sharing a module, a self-loop, and a cycle reached only through an acyclic part
+    g = {"a": {"b"}, "b": {"a", "c"}, "c": {"b", "c"}, "d": {"e"}, "e": {"f"}, "f": {"e"}}
+    assert cycles(g) == [["a", "b", "a"], ["b", "c", "b"], ["c", "c"], ["e", "f", "e"]]
 
 
 def test_the_import_graph_has_the_edges_the_code_states() -> None:
@@ -123,29 +159,18 @@ def test_nothing_imports_the_cli() -> None:
     assert importers == []
 
 
-def _room_table() -> list[tuple[set[str], set[str] | None]]:
-    """(rooms, the imports the table lists or None for "everything") per row of docs/architecture.md's Rooms table."""
-    text = (ROOT.parent / "docs" / "architecture.md").read_text()
-    section = text.split("## Rooms", 1)[1].split("\n## ", 1)[0]
-    rows = []
-    for line in section.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) != 4 or not cells[1].startswith("`"):
-            continue
-        rooms = {f"actuator_bench.{m}" for m in re.findall(r"`([\w.]+)`", cells[1])}
-        listed = None if "everything" in cells[3] else {f"actuator_bench.{m}" for m in re.findall(r"`([\w.]+)`", cells[3])}
-        rows.append((rooms, listed))
-    return rows
-
-
-def test_the_room_table_lists_every_module_and_exactly_its_imports() -> None:
-    g = import_graph()
-    rows = _room_table()
-    listed_rooms = set().union(*(r for r, _ in rows))
-    assert listed_rooms == set(g) - {"actuator_bench"}, sorted(listed_rooms ^ (set(g) - {"actuator_bench"}))
-    for rooms, listed in rows:
-        if listed is None:
-            continue
-        actual = set().union(*(g[m] for m in rooms)) - rooms
-        assert listed == actual, (sorted(rooms), "listed but not imported:", sorted(listed - actual),
-                                  "imported but not listed:", sorted(actual - listed))
+def test_the_rooms_table_is_every_module_with_its_imports_and_refuses_an_undescribed_one() -> None:
+    """scripts/rooms_table.py (the docs' Rooms table, rendered at build by scripts/docs_hooks.py): one row per
+    module with exactly its graph edges; a module without a description, or a description of no module, raises."""
+    g, external = _parsed()
+    rows = ROOMS.rooms_table(g, external).splitlines()[2:]
+    assert len(rows) == len(g) - 1                                  # every module but the package itself
+    row = next(r for r in rows if "| `control.laws` |" in r)
+    assert row.endswith("| `control.ops` |"), row                  # its one package import
+    assert next(r for r in rows if "| `plant.native` |" in r).endswith("| `errors` (and mujoco, ctypes) |")
+    holds = dict(ROOMS.HOLDS)
+    del holds["control.laws"]
+    with pytest.raises(ROOMS.RoomsError, match="without a description: control.laws"):
+        ROOMS.rooms_table(g, external, holds=holds)
+    with pytest.raises(ROOMS.RoomsError, match="of no module: control.gone"):
+        ROOMS.rooms_table(g, external, holds=ROOMS.HOLDS | {"control.gone": "x"})

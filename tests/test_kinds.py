@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ast
 import cmath
+import functools
 import math
 import re
 from collections.abc import Iterator
@@ -43,10 +44,12 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 OTHER_CONCEPT = {"lugre": re.compile(r"model|tustin"), "paper": re.compile(r"\bPAPER\b")}
 
 
-def _kind_literal_files(name: str) -> dict[str, list[int]]:
-    """The package .py files holding ``name`` as a whole string literal (docstrings aside, and the
-    :data:`OTHER_CONCEPT` uses of the same word), with the line numbers."""
-    out: dict[str, list[int]] = {}
+@functools.cache
+def _string_literals() -> tuple[tuple[str, tuple[tuple[str, int, str], ...]], ...]:
+    """Per package .py file (path relative to the checkout): its string constants that are not docstrings, as
+    (value, line number, source line). The package is parsed once per test session (it does not change
+    meanwhile)."""
+    out = []
     for f in sorted(PACKAGE.rglob("*.py")):
         text = f.read_text()
         lines = text.splitlines()
@@ -54,10 +57,20 @@ def _kind_literal_files(name: str) -> dict[str, list[int]]:
         docs = {id(n.body[0].value) for n in ast.walk(tree)
                 if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and n.body
                 and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
-        for node in ast.walk(tree):
-            if (isinstance(node, ast.Constant) and node.value == name and id(node) not in docs
-                    and not (name in OTHER_CONCEPT and OTHER_CONCEPT[name].search(lines[node.lineno - 1]))):
-                out.setdefault(str(f.relative_to(PACKAGE.parent)), []).append(node.lineno)
+        found = tuple((node.value, node.lineno, lines[node.lineno - 1]) for node in ast.walk(tree)
+                      if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs)
+        out.append((str(f.relative_to(PACKAGE.parent)), found))
+    return tuple(out)
+
+
+def _kind_literal_files(name: str) -> dict[str, list[int]]:
+    """The package .py files holding ``name`` as a whole string literal (docstrings aside, and the
+    :data:`OTHER_CONCEPT` uses of the same word), with the line numbers."""
+    out: dict[str, list[int]] = {}
+    for path, literals in _string_literals():
+        for value, lineno, line in literals:
+            if value == name and not (name in OTHER_CONCEPT and OTHER_CONCEPT[name].search(line)):
+                out.setdefault(path, []).append(lineno)
     return out
 
 
