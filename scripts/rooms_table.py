@@ -306,7 +306,8 @@ def rooms_table(graph: dict[str, set[str]] | None = None, external: dict[str, se
     ``holds`` and the package's modules differ."""
     if graph is None or external is None:
         parsed = imports()
-        graph, external = graph or parsed[0], external or parsed[1]
+        graph = parsed[0] if graph is None else graph
+        external = parsed[1] if external is None else external
     check_rooms(graph, holds)
     prefix = f"{PACKAGE.name}."
     lines = ["| layer | room | holds | imports |", "|---|---|---|---|"]
@@ -314,12 +315,11 @@ def rooms_table(graph: dict[str, set[str]] | None = None, external: dict[str, se
         rooms = [r for r in holds if layer_of(r) == layer]
         for i, room in enumerate(rooms):
             name = prefix + room
-            imports = ", ".join(f"`{m.removeprefix(prefix)}`" for m in sorted(graph[name]))
+            cell = ", ".join(f"`{m.removeprefix(prefix)}`" for m in sorted(graph[name]))
             noted = ", ".join(x for x in NOTED if x in external.get(name, ()))
             if noted:
-                imports += f" (and {noted})" if imports else f"— ({noted})"
-            imports = imports or "—"
-            lines.append(f"| {layer if i == 0 else ''} | `{room}` | {holds[room]} | {imports} |")
+                cell += f" (and {noted})" if cell else f"— ({noted})"
+            lines.append(f"| {layer if i == 0 else ''} | `{room}` | {holds[room]} | {cell or '—'} |")
     return "\n".join(lines) + "\n"
 
 

@@ -209,6 +209,21 @@ def test_site_home_page_is_the_readme_with_its_links_made_relative_to_docs():
     assert hooks.on_page_markdown(page, None, None, None) == site
 
 
+def test_site_architecture_page_gets_the_rooms_table_where_its_marker_stands(monkeypatch):
+    """scripts/docs_hooks.py puts scripts/rooms_table.py's table (tested in tests/test_architecture.py) in the
+    place of docs/architecture.md's one marker line; that page without the marker fails the build."""
+    pytest.importorskip("mkdocs")
+    hooks = _script("docs_hooks")
+    text = (DOCS / "architecture.md").read_text(encoding="utf-8")
+    assert text.count(hooks.ROOMS_MARKER) == 1
+    monkeypatch.setattr(hooks, "_rooms_table", lambda: "| layer | room | holds | imports |\n|---|---|---|---|\n")
+    page = type("Page", (), {"file": type("File", (), {"src_uri": hooks.ROOMS_PAGE})()})()
+    site = hooks.on_page_markdown(text, page, None, None)
+    assert hooks.ROOMS_MARKER not in site and "\n\n| layer | room | holds | imports |\n|---|---|---|---|\n\n" in site
+    with pytest.raises(ValueError, match="rooms-table"):
+        hooks.on_page_markdown(text.replace(hooks.ROOMS_MARKER, ""), page, None, None)
+
+
 def test_site_docstring_roles_become_links_only_to_what_the_reference_documents():
     pytest.importorskip("griffe")
     ext = _script("docs_griffe")
