@@ -8,20 +8,16 @@ autouse fixture of conftest.py checks that for every test; these tests make MuJo
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 from mujoco import batch as mjbatch
 
-from actuator_bench import cli
 from actuator_bench.config.overrides import nominal_overrides
 from actuator_bench.config.scenario import load_scenario
 from actuator_bench.config.validation import MAX_INERTIA_RATIO
@@ -33,18 +29,6 @@ SHORT = ["--set", "sim.duration=0.05"]
 #: a plant MuJoCo accepts and a controller whose command overflows to NaN at control step 12
 #: (the LuGre observer's error gain at the top of the double range): MuJoCo warns (mjWARN_BADCTRL)
 NAN_COMMAND = ["--set", "controller.kind=lugre", "--set", "controller.lugre.k=1.7e308"]
-
-
-def _cli(tmp_path: Path, argv: list[str]) -> tuple[int, str]:
-    err = io.StringIO()
-    cwd = os.getcwd()
-    os.chdir(tmp_path)
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            status = cli.main(argv)
-    finally:
-        os.chdir(cwd)
-    return status, err.getvalue()
 
 
 def test_the_mujoco_limits_are_mujocos():
@@ -64,10 +48,11 @@ def test_the_mujoco_limits_are_mujocos():
     ("reference.amplitude=1e11", "reference.amplitude", "mjMAXVAL"),
     ("sensors.load_encoder.noise_std=1e300", "sensors.load_encoder.noise_std", "<= 1e+10"),
 ])
-def test_the_corpus_extremes_are_refused_in_one_line_naming_the_key(tmp_path, assignment, key, allowed):
+def test_the_corpus_extremes_are_refused_in_one_line_naming_the_key(tmp_path, cli_in_process, assignment, key, allowed):
     sets = [x for a in assignment.split(";") for x in ("--set", a)]
-    status, err = _cli(tmp_path, ["run", "paper_simulation", *([] if assignment.startswith("sim") else SHORT), *sets,
-                                  "--out", "out"])
+    r = cli_in_process("run", "paper_simulation", *([] if assignment.startswith("sim") else SHORT), *sets, "--out", "out",
+                       cwd=tmp_path)
+    status, err = r.returncode, r.stderr
     assert status == 2 and len(err.strip().splitlines()) == 1, err
     assert err.startswith(f"actuator-bench: error: {key}: expected ") and allowed in err, err
     assert sorted(os.listdir(tmp_path)) == []
@@ -175,8 +160,9 @@ def test_every_command_module_routes_mujocos_warnings(tmp_path, module):
     ["sweep", "paper_simulation", *SHORT, "--set", "controller.kind=lugre", "--grid", "controller.lugre.k=1.7e308,1e3"],
     ["check", "paper_simulation", "--max-halvings", "2", *SHORT, *NAN_COMMAND],
 ])
-def test_a_run_that_makes_mujoco_warn_says_so_in_one_line_and_writes_no_log(tmp_path, argv):
-    status, err = _cli(tmp_path, [*argv, "--out", "out"] if argv[0] != "check" else argv)
+def test_a_run_that_makes_mujoco_warn_says_so_in_one_line_and_writes_no_log(tmp_path, cli_in_process, argv):
+    r = cli_in_process(*([*argv, "--out", "out"] if argv[0] != "check" else argv), cwd=tmp_path)
+    status, err = r.returncode, r.stderr
     assert "Traceback" not in err and not (tmp_path / "MUJOCO_LOG.TXT").exists(), err
     assert set(os.listdir(tmp_path)) <= {"out"}
     if argv[0] == "sweep":   # the batch goes on; the row says why it stopped
@@ -191,10 +177,11 @@ def test_a_run_that_makes_mujoco_warn_says_so_in_one_line_and_writes_no_log(tmp_
         assert "the controller's command overflowed" in reason and "MuJoCo: Nan, Inf" in reason
 
 
-def test_a_presliding_probe_of_astronomic_length_is_refused_in_one_line(tmp_path):
+def test_a_presliding_probe_of_astronomic_length_is_refused_in_one_line(tmp_path, cli_in_process):
     # legs of 400 bristle time constants of a 1e196 kg*m^2 reducer side: 1e98 s (was numpy's "Maximum allowed size")
-    status, err = _cli(tmp_path, ["probe", "presliding", "paper_simulation", "--set", "plant.friction.model=lugre",
-                                  "--set", "plant.gear_ratio=1e100", "--out", "out"])
+    r = cli_in_process("probe", "presliding", "paper_simulation", "--set", "plant.friction.model=lugre",
+                       "--set", "plant.gear_ratio=1e100", "--out", "out", cwd=tmp_path)
+    status, err = r.returncode, r.stderr
     assert status == 2 and len(err.strip().splitlines()) == 1, err
     assert err.startswith("actuator-bench: error: plant.friction.bristle_stiffness: expected ") and "1e+07 physics" in err
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

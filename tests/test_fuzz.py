@@ -14,9 +14,7 @@ simulation), a few through the real executable.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import os
 import subprocess
 import sys
@@ -30,7 +28,6 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from actuator_bench import cli
 from actuator_bench.config.scenario import BUILTIN_DIR, Scenario, key_types, load_scenario, scenario_from_dict
 from actuator_bench.config.validation import SECTION_TYPES, type_hints
 from actuator_bench.control.reference import REFERENCE_KINDS
@@ -38,6 +35,10 @@ from actuator_bench.control.registry import REGISTRY, users_of
 from actuator_bench.errors import ScenarioError, one_line
 
 FUZZ = dict(deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+#: the fuzz of the command line in-process calls tests/conftest.py's ``cli_in_process`` once per example: a
+#: function-scoped fixture, which Hypothesis warns is not reset between examples; it keeps no state from one
+#: call to the next (each call reads its own output and moves into its own directory)
+FUZZ_CLI = FUZZ | dict(suppress_health_check=[*FUZZ["suppress_health_check"], HealthCheck.function_scoped_fixture])
 
 BUILTIN_TEXTS = [p.read_text() for p in sorted(BUILTIN_DIR.glob("*.yaml"))]
 RESOLVED_TEXT = load_scenario("paper_simulation").to_yaml()
@@ -227,10 +228,10 @@ COMMANDS = st.sampled_from([
 
 
 @pytest.mark.slow
-@settings(max_examples=60, **FUZZ)
+@settings(max_examples=60, **FUZZ_CLI)
 @given(st.one_of(malformed_yaml(), SCENARIOS.map(lambda d: yaml.safe_dump(d).encode())), COMMANDS,
        st.lists(st.builds(lambda k, v: f"{k}={v}", st.sampled_from(SCHEMA_KEYS), SET_VALUE), max_size=2))
-def test_fuzz_cli_in_process_exit_status_one_line_and_no_stray_files(data, command, sets):
+def test_fuzz_cli_in_process_exit_status_one_line_and_no_stray_files(cli_in_process, data, command, sets):
     with tempfile.TemporaryDirectory() as d:
         root = Path(d)
         (root / "s.yaml").write_bytes(data)
@@ -250,15 +251,8 @@ def test_fuzz_cli_in_process_exit_status_one_line_and_no_stray_files(data, comma
         if command[0] in ("probe", "analyze"):
             sets = [s for s in sets if s.startswith("plant.")]
         argv += short + [x for s in sets for x in ("--set", s)] + ["--out", "out"]
-        err = io.StringIO()
-        cwd = os.getcwd()
-        os.chdir(root)
-        try:
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-                status = cli.main(argv)
-        finally:
-            os.chdir(cwd)
-        _check_outcome(status, err.getvalue())
+        r = cli_in_process(*argv, cwd=root)
+        _check_outcome(r.returncode, r.stderr)
         stray = {p for p in _tree(root) - before if p != "out" and not p.startswith("out" + os.sep)}
         assert not stray, (argv, stray)
 
@@ -317,26 +311,15 @@ def _context_for(key: str) -> list[str]:
     return out
 
 
-def _run_cli(root: Path, argv: list[str]) -> tuple[int, str]:
-    err = io.StringIO()
-    cwd = os.getcwd()
-    os.chdir(root)
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            status = cli.main(argv)
-    finally:
-        os.chdir(cwd)
-    return status, err.getvalue()
-
-
-@settings(max_examples=250, **FUZZ)
+@settings(max_examples=250, **FUZZ_CLI)
 @given(st.sampled_from(FLOAT_KEYS), EXTREME)
-def test_fuzz_extreme_finite_values_are_refused_in_one_line_or_run(key, value):
+def test_fuzz_extreme_finite_values_are_refused_in_one_line_or_run(cli_in_process, key, value):
     # issue 17: 1e308 gear ratios, 1e-320 inertias, ... were tracebacks or MUJOCO_LOG.TXT in the cwd
     sets = ([] if key.startswith("sim.") else ["sim.duration=0.003"]) + _context_for(key) + [f"{key}={value!r}"]
     with tempfile.TemporaryDirectory() as d:
         root = Path(d)
-        status, err = _run_cli(root, ["run", "paper_simulation", *[x for s in sets for x in ("--set", s)], "--out", "out"])
+        r = cli_in_process("run", "paper_simulation", *[x for s in sets for x in ("--set", s)], "--out", "out", cwd=root)
+        status, err = r.returncode, r.stderr
         _check_outcome(status, err)
         assert len(err.strip().splitlines()) <= 1, err
         if key.startswith(MODEL_PREFIXES):
@@ -355,9 +338,9 @@ TIMESTAMPS_AND_TAGS = st.sampled_from([
 ])
 
 
-@settings(max_examples=120, **FUZZ)
+@settings(max_examples=120, **FUZZ_CLI)
 @given(st.sampled_from(SCHEMA_KEYS), TIMESTAMPS_AND_TAGS, st.sampled_from(["set", "file", "nominal"]))
-def test_fuzz_timestamps_and_yaml_tags_are_read_as_text_or_refused_in_one_line(key, text, where):
+def test_fuzz_timestamps_and_yaml_tags_are_read_as_text_or_refused_in_one_line(cli_in_process, key, text, where):
     with tempfile.TemporaryDirectory() as d:
         root = Path(d)
         argv = ["run", "paper_simulation", "--set", "sim.duration=0.003"]
@@ -374,7 +357,8 @@ def test_fuzz_timestamps_and_yaml_tags_are_read_as_text_or_refused_in_one_line(k
         else:
             (root / "n.yaml").write_text(f"nominal:\n  load_inertia: {text}\n")
             argv += ["--nominal", "n.yaml"]
-        status, err = _run_cli(root, argv + ["--out", "out"])
+        r = cli_in_process(*argv, "--out", "out", cwd=root)
+        status, err = r.returncode, r.stderr
         _check_outcome(status, err)
         assert status in (0, 2), err
         assert not (root / "MUJOCO_LOG.TXT").exists()
