@@ -250,7 +250,8 @@ def _check_against_independent(summary: dict, m: TwoMass, ctrl, mode: str, where
 NO_VISCOUS = ["nominal.friction.viscous=0"]
 
 
-@pytest.mark.parametrize("kind", [k for k in CONTROLLER_KINDS if k not in EXPERIMENT_KINDS])
+@pytest.mark.parametrize("kind", [k if k in ("pd", "pid", "paper") else pytest.param(k, marks=pytest.mark.slow)
+                                  for k in CONTROLLER_KINDS if k not in EXPERIMENT_KINDS])   # ~1 s each
 def test_margins_without_viscous_friction_are_values_that_check_or_null_with_a_reason(kind: str) -> None:
     # the nominal rigid loop is then a double integrator (poles at z = 1), the contact loop has an undamped
     # mode (no contact damping in the nominal model): python-control's stability_margins raised on the first

@@ -139,10 +139,13 @@ def test_mujoco_warnings_go_to_the_caller_not_to_a_file(tmp_path, monkeypatch):
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
-@pytest.mark.parametrize("module", ["actuator_bench.plant.builder", "actuator_bench.plant.stepper",
-                                    "actuator_bench.studies.probes", "actuator_bench.runs.runner",
-                                    "actuator_bench.studies.check", "actuator_bench.runs.sweep",
-                                    "actuator_bench.runs.batch", "actuator_bench.runs.compare", "actuator_bench.env"])
+@pytest.mark.parametrize("module", [
+    # a fresh interpreter each: the fast path keeps the physics backend and the run loop, the rest is slow
+    *(pytest.param(m, marks=pytest.mark.slow) for m in ("actuator_bench.plant.builder", "actuator_bench.studies.probes")),
+    "actuator_bench.plant.stepper", "actuator_bench.runs.runner",
+    *(pytest.param(m, marks=pytest.mark.slow) for m in ("actuator_bench.studies.check", "actuator_bench.runs.sweep",
+                                                        "actuator_bench.runs.batch", "actuator_bench.runs.compare",
+                                                        "actuator_bench.env"))])
 def test_every_command_module_routes_mujocos_warnings(tmp_path, module):
     # run in a fresh interpreter: importing the module is enough to keep MUJOCO_LOG.TXT out of the cwd
     # (identify and analyze step MuJoCo only through the runner and the probes; analyze's predictions none)

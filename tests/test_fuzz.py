@@ -311,6 +311,7 @@ def _context_for(key: str) -> list[str]:
     return out
 
 
+@pytest.mark.slow
 @settings(max_examples=250, **FUZZ_CLI)
 @given(st.sampled_from(FLOAT_KEYS), EXTREME)
 def test_fuzz_extreme_finite_values_are_refused_in_one_line_or_run(cli_in_process, key, value):

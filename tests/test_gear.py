@@ -60,7 +60,8 @@ def test_probe_cli_writes_gear_csv(tmp_path):
     assert (out / "gear.png").is_file() and (out / "gear_summary.json").is_file()
 
 
-@pytest.mark.parametrize("value", ["0", "-0.1", "1.2"])
+@pytest.mark.parametrize("value", [pytest.param("0", marks=pytest.mark.slow), pytest.param("-0.1", marks=pytest.mark.slow),
+                                   "1.2"])   # two real-executable runs each: one value in the fast path
 def test_efficiency_out_of_bounds_is_one_line(value, tmp_path):
     for key in ("plant.gear_efficiency", "plant.gear_backdrive_efficiency"):
         p = subprocess.run([sys.executable, "-m", "actuator_bench", "probe", "gear", "paper_simulation", "--set",

@@ -234,7 +234,13 @@ SHORT = {"identification": (["controller.identification.levels=2", "controller.i
                    "controller.emps.limit=5"], 1.2)}
 
 
-@pytest.mark.parametrize("kind", CONTROLLER_KINDS)
+#: the kinds whose key-reading test is slow (one to three seconds each: a replay per controller key); their
+#: families keep a member in the fast path (pd, paper, pid, dob, backlash_inverse, backlash_servo, emps)
+SLOW_KEY_KINDS = {"identification", "friedland_park", "lugre", "pid_ff", "paper_smooth", "paper_smooth_w"}
+
+
+@pytest.mark.parametrize("kind", [pytest.param(k, marks=pytest.mark.slow) if k in SLOW_KEY_KINDS else k
+                                  for k in CONTROLLER_KINDS])
 def test_each_kind_reads_the_keys_it_declares_and_no_other(kind: str) -> None:
     # quantised noisy encoders, a fast reference (reversals at 0.5 and 1.0 s) and the weak output gains of the
     # simulation scenario: the load lags, so the velocity deadband and every observer gain matter

@@ -156,6 +156,7 @@ def test_identified_json_and_nominal_yaml_through_the_cli(tmp_path) -> None:
     assert written.nominal == sc.nominal
 
 
+@pytest.mark.slow
 def test_what_the_data_cannot_determine_is_said_and_the_nominal_kept(tmp_path) -> None:
     # beta = 300 s/rad: the Stribeck drop is over below 0.0033 rad/s, slower than the slowest plateau (0.01);
     # K = 1.5e6 N*m/rad: the contact deflects ~3e-5 rad, below the encoders' resolution
@@ -193,6 +194,7 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], key: str, cli_in_proc
     assert not Path("/tmp/never_written_identify").exists()
 
 
+@pytest.mark.slow
 def test_a_load_bouncing_in_the_play_is_balanced_by_its_momentum() -> None:
     # alpha1*beta = 30 N*m*s/rad against alpha2 = 2: eq (2) falls steeply at low speed, the servo rings at each slow
     # passage and the load, frictionless, bounces from flank to flank on most plateaus: the mean command is then
@@ -228,6 +230,7 @@ def _identify_with_oscillation(sc):
     return ident, {k: res.traces[k][m] for k in ("delta_theta", "omega_reducer")}
 
 
+@pytest.mark.slow
 def test_an_oscillation_that_hits_the_flanks_leaves_the_reducer_inertia_undetermined() -> None:
     # j0 = 3 mrad: the oscillation inside the play (half the measured half-width, centred on a tracker of the
     # coasting load) reaches the flank, so u = J_r*theta_r'' + F(w_r) does not hold there (J_r was 5 % off with
@@ -247,6 +250,7 @@ def test_an_oscillation_that_hits_the_flanks_leaves_the_reducer_inertia_undeterm
         assert e.determined and abs(e.value - v) < 0.05 * v, (name, e, v)
 
 
+@pytest.mark.slow
 def test_an_oscillation_in_which_the_reducer_stops_leaves_the_reducer_inertia_undetermined() -> None:
     # the servo overshoots the planned amplitude (capped at 0.7*max_velocity) through the 50 Hz velocity filter:
     # on this plant the reducer comes to rest at each crest, where friction is the unknown holding torque and
@@ -281,7 +285,7 @@ def _inside(e, truth: float, widen: float = 0.5) -> bool:
     return lo - pad <= truth <= hi + pad
 
 
-@pytest.mark.parametrize("factor", [1.7, 3.0])
+@pytest.mark.parametrize("factor", [1.7, pytest.param(3.0, marks=pytest.mark.slow)])
 def test_a_play_wider_than_the_nominal_is_identified_by_the_first_experiment(factor: float) -> None:
     j0 = 0.01 * factor
     sc = load_scenario("paper_experiment", [*OFF_NOMINAL, f"plant.backlash.half_width={j0}"], kinds=("identification",))
@@ -294,6 +298,7 @@ def test_a_play_wider_than_the_nominal_is_identified_by_the_first_experiment(fac
     assert len(ex) == 1 and ex[0]["both_flanks_seen"] and ex[0]["growth"] == 1.0
 
 
+@pytest.mark.slow
 def test_a_play_too_wide_for_the_experiment_grows_the_excitation() -> None:
     """A 0.4 rad play (40x the nominal): over the velocity changes of the experiment as given a coasting load
     does not cross it both ways; the experiment runs again with max_velocity and ramp_time doubled."""

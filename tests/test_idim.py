@@ -287,6 +287,7 @@ def test_idim_lag_finds_the_drive_timing_and_removes_the_bias_of_idim_ls(emps, d
         assert abs(e_lag[name]) < 0.5, (name, e_lag)
 
 
+@pytest.mark.slow
 def test_the_intervals_cover_the_truth_of_simulated_recordings(emps):
     # 12 seeds of a coloured force disturbance: idim_lag's Newey-West 95 % intervals cover each parameter in at
     # least 9 of them (a 95 % interval misses more than 3 of 12 with probability 0.2 %), and are as wide as the

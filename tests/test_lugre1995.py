@@ -8,6 +8,10 @@ MuJoCo with the bench's native LuGre element at the study's timestep (1e-4 s), w
 order in the step (tested on the stick-slip period): the tolerances are set from the error that
 halving the step reveals (docs/lugre1995.md lists both), and the acceptance bars of issue 20
 (stick-slip period 0.5 %, presliding corners 1 %, hunting interval 1 %) are asserted as such.
+
+The fast path (``-m "not slow"``) keeps the stick-slip comparison with its Radau reference and the
+paper's shape of presliding, frictional lag and break-away; the other Radau references (2.5 to 10 s
+each at rtol 1e-10) and the 100 s PID-hunting run are ``slow``.
 """
 
 from __future__ import annotations
@@ -208,6 +212,7 @@ def slide_reference():
     return out
 
 
+@pytest.mark.slow
 def test_presliding_corners_match_the_ode_within_one_percent(slide, slide_reference):
     """Each corner within 1 % of the reference (issue 20's bar); the zero-force corner at 50 s, whose
     reference is -0.0045 um, within 1 % of the loop's span (measured: all within 0.03 %)."""
@@ -263,6 +268,7 @@ def lag_reference():
     return out
 
 
+@pytest.mark.slow
 def test_frictional_lag_branches_match_the_ode(lag, lag_reference):
     """Each branch within 1 % of the reference loop's width F_acc - F_dec (measured <= 0.52 %: the step's
     first-order lag, twice the change the halved step shows)."""
@@ -310,6 +316,7 @@ def breakaway_reference():
     return out
 
 
+@pytest.mark.slow
 def test_breakaway_matches_the_ode(breakaway, breakaway_reference):
     """The friction's first maximum within 0.05 % (measured <= 1.7e-4); at v = vs the applied and friction
     forces within 0.5 % (measured <= 0.22 %, at 50 N/s where the break-away takes 170 steps)."""
@@ -366,6 +373,7 @@ def hunting_reference():
     return {"intervals": np.diff(starts), "rest_offset": abs(float(sol.sol(t)[0].mean()) - 1.0)}
 
 
+@pytest.mark.slow
 def test_hunting_interval_and_rest_offset_match_the_ode_within_one_percent(hunting, hunting_reference):
     mt, ref = hunting.metrics, hunting_reference
     assert len(mt["slip_interval_s"]) == len(ref["intervals"])
@@ -375,6 +383,7 @@ def test_hunting_interval_and_rest_offset_match_the_ode_within_one_percent(hunti
     assert mt["rest_offset"] == pytest.approx(ref["rest_offset"], rel=1e-2)
 
 
+@pytest.mark.slow
 def test_pid_with_integral_action_hunts(hunting):
     """The paper's hunting: a limit cycle of sticks on alternate sides of the set point, never settling."""
     mt = hunting.metrics
@@ -387,6 +396,7 @@ def test_pid_with_integral_action_hunts(hunting):
 # ------------------------------------------------------------------ the outputs and bad input
 
 
+@pytest.mark.slow   # four runs (each experiment at h and h/2); tests/test_reproduce.py writes the files fast
 def test_reproduce_writes_json_csv_and_a_figure_per_experiment_with_the_half_step_change(tmp_path, params):
     names = ["stick_slip", "frictional_lag"]
     doc = L.reproduce_lugre1995(tmp_path / "out", experiments=names)

@@ -59,7 +59,8 @@ def one_line(text: str) -> str:
 
 # ------------------------------------------------------------------------------------------ interrupts
 
-@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130),
+                                         pytest.param(signal.SIGTERM, 143, marks=pytest.mark.slow)])   # the executable
 def test_run_stops_at_the_next_step_and_writes_what_it_has(tmp_path, sig, status):
     out = tmp_path / "run"
     p = start("run", "paper_simulation", "--set", "sim.duration=500", "--out", str(out))
@@ -79,6 +80,7 @@ def test_run_stops_at_the_next_step_and_writes_what_it_has(tmp_path, sig, status
     assert not (out / ".traces.partial").exists() and not list(out.glob(".*.tmp-*"))
 
 
+@pytest.mark.slow
 def test_a_second_sigint_never_crashes_the_run(tmp_path):
     out = tmp_path / "run"
     p = start("run", "paper_simulation", "--set", "sim.duration=500", "--out", str(out))
@@ -262,6 +264,7 @@ def test_sweep_on_dask_stops_and_marks_the_chunks_not_finished(tmp_path):
     assert len(rows) == 2 and {r["status"] for r in rows} == {"interrupted"}
 
 
+@pytest.mark.slow
 def test_a_signal_while_the_command_starts_stops_it_before_anything_runs_or_is_removed(tmp_path):
     # a plug-in whose import takes a while: the signal arrives while `run` builds its controller
     (tmp_path / "slow_ctrl.py").write_text(textwrap.dedent("""
@@ -289,6 +292,7 @@ def test_a_signal_while_the_command_starts_stops_it_before_anything_runs_or_is_r
     assert sorted(x.name for x in out.iterdir()) == ["metrics.json"] and (out / "metrics.json").read_text() == "{}"
 
 
+@pytest.mark.slow
 def test_a_signal_after_the_stop_line_never_changes_the_exit_status(tmp_path):
     # the second Ctrl-C of an impatient user arrives while the process exits: still 130, one line
     out = tmp_path / "run"
@@ -306,6 +310,7 @@ def test_a_signal_after_the_stop_line_never_changes_the_exit_status(tmp_path):
     assert "stopped by SIGINT" in one_line(line + rest)
 
 
+@pytest.mark.slow
 def test_a_command_that_stops_at_once_says_so_in_one_line_on_sigterm():
     p = start("check", "paper_simulation", "--set", "sim.duration=300")
     time.sleep(2.0)              # 7 runs of 300 s: seconds each
@@ -424,6 +429,7 @@ def test_a_bad_out_is_refused_before_anything_is_simulated(tmp_path, cmd):
     assert a_file.read_text() == "mine\n"
 
 
+@pytest.mark.slow
 def test_a_duration_whose_record_cannot_fit_is_refused_with_its_size(tmp_path):
     r = cli("run", "paper_simulation", "--set", "sim.duration=1e6", "--out", str(tmp_path / "r"), timeout=60)
     assert r.returncode == 2

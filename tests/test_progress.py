@@ -129,6 +129,7 @@ def _cli(args, env_value, cwd):
                           timeout=600, cwd=cwd, env=dict(os.environ, **{ENV: env_value}))
 
 
+@pytest.mark.slow   # the real executable, twice per case, 20 s of simulated time (reproduce's in-process test is fast)
 @pytest.mark.parametrize("args, label", [
     (["compare", "paper_simulation", "--variants", "pd,paper_smooth,coulomb_ff", "--set", "sim.duration=20"],
      r"compare paper_simulation \((pd|paper_smooth|coulomb_ff), [123] of 3\)"),

@@ -18,6 +18,7 @@ import time
 import numpy as np
 import pytest
 
+from actuator_bench.plant import native
 from actuator_bench.studies import lugre1995 as L
 
 #: the keys issue 20 names for each experiment
@@ -29,15 +30,22 @@ def _files(d):
     return sorted(p.name for p in d.iterdir())
 
 
-def test_reproduce_writes_the_functions_numbers_and_the_files(tmp_path, cli_in_process):
+@pytest.fixture(scope="module")
+def direct():
+    """The study's functions called directly on the paper's parameters, once for the module's tests (with the
+    plant's native callbacks installed, as the command installs them: without them the mass has no LuGre element)."""
+    native.install()
+    p = L.Lugre1995()
+    return {"stick_slip": L.stick_slip(p).metrics, "frictional_lag": L.frictional_lag(p).metrics}
+
+
+def test_reproduce_writes_the_functions_numbers_and_the_files(tmp_path, cli_in_process, direct):
     out = tmp_path / "r"
     r = cli_in_process("reproduce", "lugre1995", "--out", out, "--experiments", "stick_slip,frictional_lag",
                        "--no-convergence", "-q")
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""                                   # --quiet: no progress, nothing else
     doc = json.loads((out / "lugre1995.json").read_text())
-    p = L.Lugre1995()
-    direct = {"stick_slip": L.stick_slip(p).metrics, "frictional_lag": L.frictional_lag(p).metrics}
     for key in STICK_SLIP_KEYS:
         assert isinstance(doc["stick_slip"][key], float) and doc["stick_slip"][key] == direct["stick_slip"][key]
     assert [o["omega_rad_s"] for o in doc["frictional_lag"]["omegas"]] == [1.0, 10.0, 25.0]
@@ -68,6 +76,7 @@ def test_reproduce_replaces_an_earlier_reproduction_and_leaves_other_files(tmp_p
     assert (out / "mine.txt").read_text() == "earlier"
 
 
+@pytest.mark.slow
 def test_reproduce_reports_progress_on_stderr_only(tmp_path, cli_in_process, monkeypatch):
     monkeypatch.setenv("ACTUATOR_BENCH_PROGRESS", "0.05")
     args = ["--experiments", "frictional_lag,stick_slip", "--no-convergence"]
@@ -106,7 +115,7 @@ def test_a_file_as_out_is_refused(tmp_path, cli_in_process):
     assert r.returncode == 2 and "--out" in r.stderr and "existing file" in r.stderr and f.read_text() == "x"
 
 
-def test_ctrl_c_keeps_the_finished_experiments_and_says_so(tmp_path, cli_in_process):
+def test_ctrl_c_keeps_the_finished_experiments_and_says_so(tmp_path, cli_in_process, direct):
     out = tmp_path / "r"
 
     def interrupt_once_stick_slip_is_written() -> None:
@@ -127,7 +136,7 @@ def test_ctrl_c_keeps_the_finished_experiments_and_says_so(tmp_path, cli_in_proc
                                "kept stick_slip (CSV, PNG)")
     doc = json.loads((out / "lugre1995.json").read_text())
     assert doc["unfinished"] == {"stopped_in": "pid_hunting", "reason": "Interrupted: SIGINT", "finished": ["stick_slip"]}
-    assert doc["stick_slip"]["period_s"] == L.stick_slip(L.Lugre1995()).metrics["period_s"]
+    assert doc["stick_slip"]["period_s"] == direct["stick_slip"]["period_s"]
     assert _files(out) == sorted(L.output_names(["stick_slip"]))         # nothing of pid_hunting
 
 

@@ -119,6 +119,7 @@ def test_an_unacceptable_trial_never_wins():
     assert res.best.rms_error == min(t.rms_error for t in res.trials if t.acceptable)
 
 
+@pytest.mark.slow
 def test_same_seed_same_trials_other_seed_other_trials():
     def trials(seed):
         plan = plan_tune("paper_simulation", SHORT, "dob", trials=3, seed=seed)
