@@ -267,6 +267,7 @@ def _synthetic_recording(path: Path, pulses: np.ndarray | None, n: int = 6000) -
     return sim
 
 
+@pytest.mark.slow
 def test_replay_applies_a_recordings_pulses_in_volts(tmp_path):
     from actuator_bench.studies.replay import replay
 
@@ -418,6 +419,7 @@ def test_analyze_of_a_plant_without_play_is_the_rigid_loop():
     assert not two_mass_of(load_scenario("paper_simulation")).rigid
 
 
+@pytest.mark.slow
 def test_replay_nominal_sets_the_plant_from_an_identified_model(tmp_path):
     """--nominal identified.json: the replayed plant is the file's model (mass over the scenario's reducer-side
     inertia, the asymmetric friction and no offset); --nominal nominal.yaml: M, Fc, Fv, the scenario's offset."""

@@ -44,6 +44,7 @@ def test_probe_measures_the_set_efficiency_in_both_directions(sets, eta, eta_b):
         assert np.all(np.abs(res.torque_output[~drive]) > np.abs(res.torque_input[~drive]))
 
 
+@pytest.mark.slow
 def test_probe_cli_writes_gear_csv(tmp_path):
     out = tmp_path / "g"
     p = subprocess.run([sys.executable, "-m", "actuator_bench", "probe", "gear", "paper_simulation", "--set",

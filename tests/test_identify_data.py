@@ -265,6 +265,7 @@ def test_progress_goes_through_the_reporter_on_stderr_and_stdout_is_the_same_qui
     assert quiet.stdout.splitlines()[1:] == loud.stdout.splitlines()
 
 
+@pytest.mark.slow
 def test_the_progress_of_an_identification_ends_at_its_total():
     # asymmetric friction: both models, both estimators, the held-out fits (the first 8 s move both ways in each half)
     seen: list[tuple[float, float]] = []

@@ -10,8 +10,9 @@ halving the step reveals (docs/lugre1995.md lists both), and the acceptance bars
 (stick-slip period 0.5 %, presliding corners 1 %, hunting interval 1 %) are asserted as such.
 
 The fast path (``-m "not slow"``) keeps the stick-slip comparison with its Radau reference and the
-paper's shape of presliding, frictional lag and break-away; the other Radau references (2.5 to 10 s
-each at rtol 1e-10) and the 100 s PID-hunting run are ``slow``.
+paper's shape of stick-slip, presliding and frictional lag; the other Radau references (2.5 to 10 s
+each at rtol 1e-10), the half-step convergence, the break-away runs and the 100 s PID-hunting run are
+``slow``.
 """
 
 from __future__ import annotations
@@ -183,6 +184,7 @@ def test_stick_slip_has_the_papers_sawtooth(stick):
     assert mt["friction_max_N"] < 1.01 * FS
 
 
+@pytest.mark.slow
 def test_stick_slip_period_converges_at_first_order_with_the_timestep(params, stick, stick_reference):
     half = L.stick_slip(replace(params, timestep=params.timestep / 2.0))
     ref = stick_reference["periods"][-1]
@@ -327,6 +329,7 @@ def test_breakaway_matches_the_ode(breakaway, breakaway_reference):
         assert mt["at_stribeck_velocity"]["friction_force_N"][i] == pytest.approx(ref["friction"], rel=5e-3)
 
 
+@pytest.mark.slow
 def test_breakaway_force_decreases_with_the_rate_as_the_paper_reports(breakaway):
     """LuGre's varying break-away force: the faster the force rises, the lower the friction at
     break-away - by every detector reported - tending to Fs for slow ramps."""

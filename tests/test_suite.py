@@ -140,6 +140,7 @@ def test_the_ranking_puts_fewer_unacceptable_tasks_first_and_never_ranks_a_kind_
     assert worst_task(results["cut"], names) in ("a", "b")
 
 
+@pytest.mark.slow
 def test_a_stop_during_one_kind_leaves_it_unranked_and_keeps_what_finished(tmp_path):
     # a plug-in runs alone after the batched kinds: a stop while it runs its second task cuts only that one
     (tmp_path / "zero_ctl.py").write_text("class Zero:\n    def __init__(self, ctx): pass\n"

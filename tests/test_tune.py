@@ -109,6 +109,7 @@ def test_nominal_plant_takes_the_nominal_and_the_nameplate_only():
     assert sc.plant.motors.peak_torque == pytest.approx(0.05 * sc.plant.motors.current_limit, rel=1e-15)
 
 
+@pytest.mark.slow
 def test_an_unacceptable_trial_never_wins():
     # on 4 s, seed 1: a bandwidth near 2.8 Hz hunts (drive-train limit cycle) with a smaller rms than the defaults
     plan = plan_tune("paper_simulation", ["sim.duration=4.0"], "pid_ff", trials=4, seed=1)
@@ -130,6 +131,7 @@ def test_same_seed_same_trials_other_seed_other_trials():
     assert a[0] == c[0] and a[1]["params"] != c[1]["params"]
 
 
+@pytest.mark.slow
 def test_robust_value_is_the_worst_or_q90_of_separate_runs_of_the_draws():
     rnd = ["plant.load_inertia=uniform(8, 14)"]
     for objective in ("worst", "q90"):
