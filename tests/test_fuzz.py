@@ -311,7 +311,7 @@ def _context_for(key: str) -> list[str]:
     return out
 
 
-@pytest.mark.slow
+@pytest.mark.slow   # Hypothesis; the corpus extremes are fast in tests/test_extremes.py
 @settings(max_examples=250, **FUZZ_CLI)
 @given(st.sampled_from(FLOAT_KEYS), EXTREME)
 def test_fuzz_extreme_finite_values_are_refused_in_one_line_or_run(cli_in_process, key, value):
@@ -339,6 +339,7 @@ TIMESTAMPS_AND_TAGS = st.sampled_from([
 ])
 
 
+@pytest.mark.slow   # Hypothesis; the corpus cases are fast in tests/test_extremes.py (dates as text, object tags refused)
 @settings(max_examples=120, **FUZZ_CLI)
 @given(st.sampled_from(SCHEMA_KEYS), TIMESTAMPS_AND_TAGS, st.sampled_from(["set", "file", "nominal"]))
 def test_fuzz_timestamps_and_yaml_tags_are_read_as_text_or_refused_in_one_line(cli_in_process, key, text, where):
