@@ -317,6 +317,7 @@ def test_backlash_inverse_removes_the_gear_rattle_pd_has_without_friction() -> N
     assert bi["u_rms"] < 0.5 * pd["u_rms"]
 
 
+@pytest.mark.slow   # every compensator run alone and in a batch; tests/test_sweep.py's bit-for-bit test is fast
 def test_the_compensators_in_a_batch_give_the_metrics_of_run_alone_bit_for_bit() -> None:
     variants = [
         ("paper_experiment", ["controller.kind=lugre"]),

@@ -234,9 +234,10 @@ SHORT = {"identification": (["controller.identification.levels=2", "controller.i
                    "controller.emps.limit=5"], 1.2)}
 
 
-#: the kinds whose key-reading test is slow (one to three seconds each: a replay per controller key); their
-#: families keep a member in the fast path (pd, paper, pid, dob, backlash_inverse, backlash_servo, emps)
-SLOW_KEY_KINDS = {"identification", "friedland_park", "lugre", "pid_ff", "paper_smooth", "paper_smooth_w"}
+#: the kinds whose key-reading test is slow (0.5 to 3 s each: a replay per controller key); the fast path keeps
+#: pd, paper (its conditional key included), pid, dob and backlash_servo, the full run every registered kind
+SLOW_KEY_KINDS = {"identification", "friedland_park", "lugre", "pid_ff", "paper_smooth", "paper_smooth_w", "coulomb_ff",
+                  "pd_equiv", "backlash_inverse", "emps"}
 
 
 @pytest.mark.parametrize("kind", [pytest.param(k, marks=pytest.mark.slow) if k in SLOW_KEY_KINDS else k

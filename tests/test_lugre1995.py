@@ -10,8 +10,8 @@ halving the step reveals (docs/lugre1995.md lists both), and the acceptance bars
 (stick-slip period 0.5 %, presliding corners 1 %, hunting interval 1 %) are asserted as such.
 
 The fast path (``-m "not slow"``) keeps the stick-slip comparison with its Radau reference and the
-paper's shape of stick-slip, presliding and frictional lag; the other Radau references (2.5 to 10 s
-each at rtol 1e-10), the half-step convergence, the break-away runs and the 100 s PID-hunting run are
+paper's shape of stick-slip and frictional lag; the other Radau references (2.5 to 10 s each at rtol
+1e-10), the half-step convergence, the presliding and break-away runs and the 100 s PID-hunting run are
 ``slow``.
 """
 
@@ -225,6 +225,7 @@ def test_presliding_corners_match_the_ode_within_one_percent(slide, slide_refere
         assert abs(got[f"{c:g}"] - ref) <= 0.01 * max(abs(ref), span if c == 50.0 else 0.0), (c, got[f"{c:g}"], ref)
 
 
+@pytest.mark.slow
 def test_presliding_is_micrometres_and_a_hysteresis_loop(slide):
     """The paper's presliding: spring-like micro-displacements of order Fs/sigma0 = 15 um, a loop
     that does not return (35 um between the branches at zero force), and the quasi-static closed

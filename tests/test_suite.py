@@ -63,6 +63,7 @@ def test_the_suite_has_at_least_12_tasks_in_6_categories_each_valid_and_none_set
     assert any(f.kind == "offset" for f in by["kick_offset"].plant.faults)
 
 
+@pytest.mark.slow   # three kinds on two whole tasks (16 s each); the stop test below runs the suite fast on 2 s tasks
 def test_suite_pd_pid_ff_dob_writes_only_suite_json_and_a_self_contained_report(tmp_path, cli_in_process):
     cwd = tmp_path / "cwd"
     cwd.mkdir()
@@ -140,7 +141,6 @@ def test_the_ranking_puts_fewer_unacceptable_tasks_first_and_never_ranks_a_kind_
     assert worst_task(results["cut"], names) in ("a", "b")
 
 
-@pytest.mark.slow
 def test_a_stop_during_one_kind_leaves_it_unranked_and_keeps_what_finished(tmp_path):
     # a plug-in runs alone after the batched kinds: a stop while it runs its second task cuts only that one
     (tmp_path / "zero_ctl.py").write_text("class Zero:\n    def __init__(self, ctx): pass\n"
