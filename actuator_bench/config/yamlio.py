@@ -16,6 +16,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 from collections.abc import Callable
 from typing import Any
@@ -193,10 +194,22 @@ def refuse_bad_text(data: Any, path: str) -> None:
             stack.extend((v, f"{where}[{i}]") for i, v in enumerate(obj))
 
 
+#: longest text whose parse is kept for the next identical text [characters]: a scenario is a few kB
+_CACHED_TEXT = 1 << 16
+
+
+@functools.lru_cache(maxsize=128)
+def _parsed(text: str) -> Any:
+    """:class:`Loader`'s document of ``text``, kept for the next identical text (a built-in scenario is read
+    once per run, sweep variant, task...): never handed out itself, only as a copy (:func:`parse_yaml`);
+    a refusal is not kept, it is raised again."""
+    return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
+
+
 def parse_yaml(text: str) -> Any:
     """Parse with :class:`Loader`; every refusal is a :class:`YAMLInputError` with a one-line reason."""
     try:
-        data = yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
+        data = _parsed(text) if len(text) <= _CACHED_TEXT else yaml.load(text, Loader=Loader)  # noqa: S506
     except (yaml.YAMLError, ValueError, RecursionError, OverflowError, KeyError, TypeError, AttributeError,
             IndexError) as exc:   # the last four: a standard tag on a value it cannot read (!!bool maybe)
         raise _yaml_refusal(exc) from None
