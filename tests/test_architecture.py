@@ -1,4 +1,5 @@
-"""The package's import graph: no cycles (function-level imports included) and the one-way flow of docs/architecture.md."""
+"""The package's import graph (scripts/rooms_table.py's, which also generates docs/architecture.md's Rooms table): no
+cycles (function-level imports included), the one-way flow of docs/architecture.md, and the table's generator."""
 
 from __future__ import annotations
 
