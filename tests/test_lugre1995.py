@@ -8,6 +8,11 @@ MuJoCo with the bench's native LuGre element at the study's timestep (1e-4 s), w
 order in the step (tested on the stick-slip period): the tolerances are set from the error that
 halving the step reveals (docs/lugre1995.md lists both), and the acceptance bars of issue 20
 (stick-slip period 0.5 %, presliding corners 1 %, hunting interval 1 %) are asserted as such.
+
+The fast path (``-m "not slow"``) keeps the stick-slip comparison with its Radau reference and the
+paper's shape of stick-slip and frictional lag; the other Radau references (2.5 to 10 s each at rtol
+1e-10), the half-step convergence, the presliding and break-away runs and the 100 s PID-hunting run are
+``slow``.
 """
 
 from __future__ import annotations
@@ -179,6 +184,7 @@ def test_stick_slip_has_the_papers_sawtooth(stick):
     assert mt["friction_max_N"] < 1.01 * FS
 
 
+@pytest.mark.slow
 def test_stick_slip_period_converges_at_first_order_with_the_timestep(params, stick, stick_reference):
     half = L.stick_slip(replace(params, timestep=params.timestep / 2.0))
     ref = stick_reference["periods"][-1]
@@ -208,6 +214,7 @@ def slide_reference():
     return out
 
 
+@pytest.mark.slow
 def test_presliding_corners_match_the_ode_within_one_percent(slide, slide_reference):
     """Each corner within 1 % of the reference (issue 20's bar); the zero-force corner at 50 s, whose
     reference is -0.0045 um, within 1 % of the loop's span (measured: all within 0.03 %)."""
@@ -218,6 +225,7 @@ def test_presliding_corners_match_the_ode_within_one_percent(slide, slide_refere
         assert abs(got[f"{c:g}"] - ref) <= 0.01 * max(abs(ref), span if c == 50.0 else 0.0), (c, got[f"{c:g}"], ref)
 
 
+@pytest.mark.slow
 def test_presliding_is_micrometres_and_a_hysteresis_loop(slide):
     """The paper's presliding: spring-like micro-displacements of order Fs/sigma0 = 15 um, a loop
     that does not return (35 um between the branches at zero force), and the quasi-static closed
@@ -263,6 +271,7 @@ def lag_reference():
     return out
 
 
+@pytest.mark.slow
 def test_frictional_lag_branches_match_the_ode(lag, lag_reference):
     """Each branch within 1 % of the reference loop's width F_acc - F_dec (measured <= 0.52 %: the step's
     first-order lag, twice the change the halved step shows)."""
@@ -310,6 +319,7 @@ def breakaway_reference():
     return out
 
 
+@pytest.mark.slow
 def test_breakaway_matches_the_ode(breakaway, breakaway_reference):
     """The friction's first maximum within 0.05 % (measured <= 1.7e-4); at v = vs the applied and friction
     forces within 0.5 % (measured <= 0.22 %, at 50 N/s where the break-away takes 170 steps)."""
@@ -320,6 +330,7 @@ def test_breakaway_matches_the_ode(breakaway, breakaway_reference):
         assert mt["at_stribeck_velocity"]["friction_force_N"][i] == pytest.approx(ref["friction"], rel=5e-3)
 
 
+@pytest.mark.slow
 def test_breakaway_force_decreases_with_the_rate_as_the_paper_reports(breakaway):
     """LuGre's varying break-away force: the faster the force rises, the lower the friction at
     break-away - by every detector reported - tending to Fs for slow ramps."""
@@ -366,6 +377,7 @@ def hunting_reference():
     return {"intervals": np.diff(starts), "rest_offset": abs(float(sol.sol(t)[0].mean()) - 1.0)}
 
 
+@pytest.mark.slow
 def test_hunting_interval_and_rest_offset_match_the_ode_within_one_percent(hunting, hunting_reference):
     mt, ref = hunting.metrics, hunting_reference
     assert len(mt["slip_interval_s"]) == len(ref["intervals"])
@@ -375,6 +387,7 @@ def test_hunting_interval_and_rest_offset_match_the_ode_within_one_percent(hunti
     assert mt["rest_offset"] == pytest.approx(ref["rest_offset"], rel=1e-2)
 
 
+@pytest.mark.slow
 def test_pid_with_integral_action_hunts(hunting):
     """The paper's hunting: a limit cycle of sticks on alternate sides of the set point, never settling."""
     mt = hunting.metrics
@@ -387,6 +400,7 @@ def test_pid_with_integral_action_hunts(hunting):
 # ------------------------------------------------------------------ the outputs and bad input
 
 
+@pytest.mark.slow   # four runs (each experiment at h and h/2); tests/test_reproduce.py writes the files fast
 def test_reproduce_writes_json_csv_and_a_figure_per_experiment_with_the_half_step_change(tmp_path, params):
     names = ["stick_slip", "frictional_lag"]
     doc = L.reproduce_lugre1995(tmp_path / "out", experiments=names)

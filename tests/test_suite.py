@@ -63,6 +63,7 @@ def test_the_suite_has_at_least_12_tasks_in_6_categories_each_valid_and_none_set
     assert any(f.kind == "offset" for f in by["kick_offset"].plant.faults)
 
 
+@pytest.mark.slow   # three kinds on two whole tasks (16 s each); the stop test below runs the suite fast on 2 s tasks
 def test_suite_pd_pid_ff_dob_writes_only_suite_json_and_a_self_contained_report(tmp_path, cli_in_process):
     cwd = tmp_path / "cwd"
     cwd.mkdir()
