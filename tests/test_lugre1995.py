@@ -157,6 +157,21 @@ def test_without_the_native_element_the_mass_does_not_stick(params):
     assert moved[False] > 0.1           # r t^3/(6 m) = 0.17 m, less the damper
 
 
+def test_an_experiment_run_first_in_a_process_installs_the_element_it_steps(params, stick):
+    """With MuJoCo's callback slots empty (as in a fresh process that ran nothing else), ``stick_slip`` still
+    simulates the LuGre element: its result is, to the bit, the one with the callbacks installed beforehand
+    (the poison: without the element the mass does not stick, and the period is another)."""
+    for _, _, put, _ in native._SLOTS:
+        getattr(mujoco, put)(None)
+    try:
+        again = L.stick_slip(params)
+    finally:
+        native.install()
+    assert mujoco.get_mjcb_passive() is not None
+    assert again.metrics["period_s"] == stick.metrics["period_s"]
+    assert np.array_equal(again.traces["friction_N"], stick.traces["friction_N"])
+
+
 # ------------------------------------------------------------------ stick-slip
 
 

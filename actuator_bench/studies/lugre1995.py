@@ -172,6 +172,10 @@ def build_mass(p: Lugre1995, drive: Drive = "force", spring_stiffness: float = 0
     is the applied force [N], ctrl its rate [N/s]); ``spring`` (integrator dynamics: the activation is the
     spring end's position y [m], ctrl its velocity [m/s]; force spring_stiffness*(y - x) [N]). The LuGre
     state actuator comes after it (ctrl index = actuator id for the drive, as on the plant).
+
+    The LuGre element is the native passive callback: this installs it (:func:`actuator_bench.plant.native.install`,
+    idempotent), since every model built here is stepped here; without it MuJoCo would step the mass
+    without friction, and silently.
     """
     spec = mujoco.MjSpec()
     spec.option.timestep = p.timestep
@@ -202,6 +206,7 @@ def build_mass(p: Lugre1995, drive: Drive = "force", spring_stiffness: float = 0
     m = spec.compile()
     # no slack joint, no Stribeck term, no wear: the callbacks' other parts stay off (dof -1, k_w = 0)
     native.configure(m, int(m.joint("x").dofadr[0]), -1, None, p.lugre, 0.0)
+    native.install()
     return m
 
 
