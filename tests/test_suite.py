@@ -253,22 +253,21 @@ def _tune_json(path, kind: str, scenario: str, params: dict, **extra) -> str:
     return str(path)
 
 
-def test_a_tuned_kind_runs_its_tunes_values_on_each_base_and_each_cell_is_run_with_them(tmp_path, cli_in_process):
-    """``--tuned``: the values of a tune on paper_experiment go to the tasks built on it (the two CHEAP tasks);
-    each KIND@tuned cell is, bit for bit, ``run`` of the task with ``controller.*`` set to those values (the
-    command suite.json records), and differs from the kind at its defaults (the values were applied)."""
+def test_a_tuned_kind_runs_its_tunes_values_on_each_base_and_each_cell_is_run_with_them(tmp_path):
+    """``--tuned``: the values of a tune on paper_experiment go to the tasks built on it (the two CHEAP tasks,
+    cut to 2 s); each KIND@tuned cell is, bit for bit, ``run`` of the task with ``controller.*`` set to those
+    values (the command suite.json records), and differs from the kind at its defaults (the values were applied)."""
+    from actuator_bench.config.scenario import load_scenario
+    from actuator_bench.runs.suite import read_tuned
+
     bw = 2.5   # [Hz]: pid_ff's rule gives 1.21 Hz on this plant
     tune = _tune_json(tmp_path / "t_exp", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": bw})
-    out = tmp_path / "out"
-    r = cli_in_process("suite", "--kinds", "pd,pid_ff", "--tasks", CHEAP, "--tuned", tune, "--out", out)
-    assert r.returncode == 0, r.stderr
-    doc = json.loads((out / "suite.json").read_text())
+    tasks = _short(CHEAP, 2.0)
+    doc = suite_document(run_suite(["pd", "pid_ff"], tasks, tuned=read_tuned([tune], tasks)))
     assert set(doc["results"]) == {"pd", "pid_ff", "pid_ff@tuned"} and doc["kinds"]["pid_ff@tuned"] == "pid_ff"
     t = doc["tuned"]["pid_ff@tuned"]
     assert t["kind"] == "pid_ff" and t["tunes"][0]["params"] == {"pid.bandwidth_hz": bw} and t["tunes"][0]["on"] == "nominal"
-    from actuator_bench.config.scenario import load_scenario
-
-    for task in select_tasks(CHEAP):
+    for task in tasks:
         alone = run_scenario(load_scenario(task.scenario, [*task.overrides, "controller.kind=pid_ff",
                                                            f"controller.pid.bandwidth_hz={bw}"])).metrics
         cell = doc["results"]["pid_ff@tuned"][task.name]
@@ -276,7 +275,28 @@ def test_a_tuned_kind_runs_its_tunes_values_on_each_base_and_each_cell_is_run_wi
         assert cell["rms_error"] != doc["results"]["pid_ff"][task.name]["rms_error"], task.name
         assert t["commands"][task.name].endswith(f"--set controller.kind=pid_ff --set controller.pid.bandwidth_hz={bw!r}")
         assert cell["rms_vs_pd"] == cell["rms_error"] / doc["results"]["pd"][task.name]["rms_error"]
-    assert "pid_ff@tuned" in doc["ranking"] and "tuned on the nominal model" in r.stdout
+    assert "pid_ff@tuned" in doc["ranking"]
+
+
+@pytest.mark.slow
+def test_suite_tuned_on_the_command_line_writes_the_tuned_kind_and_says_what_it_was_tuned_on(tmp_path, cli_in_process):
+    """The command: the tuned kind in suite.json and the report, the scorecard's line naming the values and
+    that they were tuned on the nominal model; its cells equal to the kind run with the values on the whole tasks."""
+    tune = _tune_json(tmp_path / "t_exp", "pid_ff", "paper_experiment", {"pid.bandwidth_hz": 2.5})
+    out = tmp_path / "out"
+    r = cli_in_process("suite", "--kinds", "pd,dob", "--tasks", CHEAP, "--tuned", tune, "--out", out)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "suite.json").read_text())
+    assert set(doc["results"]) == {"pd", "dob", "pid_ff@tuned"} and doc["complete"] is False
+    assert re.search(r"pid_ff@tuned: on the tasks of paper_experiment, tuned on the nominal model \(pid.bandwidth_hz=2.5;",
+                     r.stdout), r.stdout
+    assert "fig-worst_pid_ff@tuned" in (out / "report.html").read_text()
+    from actuator_bench.config.scenario import load_scenario
+
+    task = select_tasks("step_small_bench")[0]
+    alone = run_scenario(load_scenario(task.scenario, [*task.overrides, "controller.kind=pid_ff",
+                                                       "controller.pid.bandwidth_hz=2.5"])).metrics
+    assert alone["rms_error"] == doc["results"]["pid_ff@tuned"]["step_small_bench"]["rms_error"]
 
 
 @pytest.mark.parametrize("make, tasks, hint", [
