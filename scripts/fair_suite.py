@@ -40,6 +40,8 @@ from pathlib import Path
 from typing import Any
 
 from actuator_bench.control.registry import REGISTRY, compared_kinds
+from actuator_bench.outputs.files import atomic_write_text, write_json
+from actuator_bench.outputs.report import report_html
 from actuator_bench.runs.suite import TASKS, read_tuned, run_suite, suite_document
 
 
@@ -117,11 +119,9 @@ def main() -> None:
     suite_s = time.perf_counter() - t1
     doc = suite_document(run, os.getloadavg())
     (out / "suite").mkdir(parents=True, exist_ok=True)
-    (out / "suite" / "suite.json").write_text(json.dumps(doc, indent=1, sort_keys=True))
-    from actuator_bench.outputs.report import report_html
-
+    write_json(out / "suite" / "suite.json", doc)     # as `actuator-bench suite` writes them
     traces = {label: {t: c.trace for t, c in per.items()} for label, per in run.cells.items()}
-    (out / "suite" / "report.html").write_text(report_html(doc, traces))
+    atomic_write_text(out / "suite" / "report.html", report_html(doc, traces))
     table = {k: {"defaults": doc["score"][k], "tuned": doc["score"].get(k + "@tuned"),
                  "tunes": {b: found[(b, k)] for b in bases}} for k in kinds}
     summary = {"trials": a.trials, "seed": a.seed, "bases": bases, "kinds": table, "ranking": doc["ranking"],
