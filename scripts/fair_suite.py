@@ -72,7 +72,7 @@ def render(summary: dict[str, Any]) -> str:
             "| tuned: geo-mean rms/pd | tuned: unacceptable tasks |", "|---|---:|---:|---:|---:|---|"]
     vals = ["| kind | " + " | ".join(f"tuned on `{b}` (trial of {summary['trials']})" for b in bases) + " |",
             "|---|" + "---|" * len(bases)]
-    order = [k for k in compared_kinds() if k in summary["kinds"]] + [k for k in summary["kinds"] if k not in REGISTRY]
+    order = [k for k in compared_kinds() if k in summary["kinds"]]   # the registry's order (the file's is sorted)
     for k in order:
         row = summary["kinds"][k]
         sd, st = row["defaults"], row["tuned"]

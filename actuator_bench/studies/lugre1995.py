@@ -691,7 +691,6 @@ def reproduce_lugre1995(out_dir: str | Path, params: Lugre1995 | None = None, co
         raise ScenarioError("experiments", unknown[0], "one of " + ", ".join(EXPERIMENTS))
     out = Path(out_dir)
     ensure_writable_dir(out, create=True)
-    native.install()
     doc: dict[str, Any] = {
         "paper": PAPER,
         "parameters": {f.name: getattr(p, f.name) for f in fields(p)},
