@@ -16,7 +16,8 @@ from pathlib import Path
 from actuator_bench.config.overrides import nominal_overrides
 from actuator_bench.config.scenario import load_scenario
 from actuator_bench.runs.compare import compare
-from actuator_bench.studies.identify import identify, write_identified
+from actuator_bench.studies.identified import write_identified
+from actuator_bench.studies.identify import identify
 
 PLANT = ["plant.friction.coulomb=6.5", "plant.friction.viscous=11", "plant.load_inertia=13"]
 KINDS = "coulomb_ff,paper_smooth,pid_ff,lugre,friedland_park,dob,backlash_inverse"

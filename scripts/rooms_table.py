@@ -170,10 +170,10 @@ HOLDS: dict[str, str] = {
 
     # studies
     "studies": "the layer (its docstring)",
-    "studies.probes": (
-        "friction, backlash, presliding, motor and gear efficiency measured through the physics against their "
-        "equations"),
-    "studies.identify": "identification from measurements",
+    "studies.probes": "friction, backlash and presliding measured through the physics against their equations",
+    "studies.drive_probes": "the drive train's probes: the gear's efficiency both ways and the motors' torque-speed line",
+    "studies.identify": "identification from measurements: the experiment and its estimator",
+    "studies.identified": "what `identify` estimated (`Estimate`, `Identified`); `identified.json`, `nominal.yaml`",
     "studies.check": "time-step accuracy",
     "studies.bench": "speed against bare MuJoCo (`bench()`: the figures; `actuator-bench bench` is `cli.bench`)",
     "studies.recording": "reading and validating a recording: the EMPS `.mat` layout, the CSV and `.npz` schemas",

@@ -133,7 +133,7 @@ NO_PHYSICS = ("actuator_bench.control.laws", "actuator_bench.control.ops", "actu
               *(f"actuator_bench.control.kinds.{p.stem}" for p in sorted((ROOT / "control" / "kinds").glob("[!_]*.py"))))
 PHYSICS = {"actuator_bench.plant.builder", "actuator_bench.plant.stepper", "actuator_bench.plant.batch",
            "actuator_bench.plant.native", "actuator_bench.plant.mjlog", "actuator_bench.runs.runner", "actuator_bench.runs.batch",
-           "actuator_bench.studies.probes"}
+           "actuator_bench.studies.probes", "actuator_bench.studies.drive_probes"}
 
 
 @pytest.mark.parametrize("room", NO_PHYSICS)
@@ -175,3 +175,14 @@ def test_the_rooms_table_is_every_module_with_its_imports_and_refuses_an_undescr
         ROOMS.rooms_table(g, external, holds=holds)
     with pytest.raises(ROOMS.RoomsError, match="of no module: control.gone"):
         ROOMS.rooms_table(g, external, holds=ROOMS.HOLDS | {"control.gone": "x"})
+
+
+#: issue 18's ceiling on a module's size: a module over this many lines holds more than one concept
+MAX_MODULE_LINES = 800
+
+
+def test_no_module_of_the_package_is_over_800_lines() -> None:
+    sizes = {str(p.relative_to(ROOT)): len(p.read_text().splitlines()) for p in sorted(ROOT.rglob("*.py"))}
+    assert len(sizes) > 50                                          # the package's modules were found
+    over = {name: n for name, n in sizes.items() if n > MAX_MODULE_LINES}
+    assert over == {}, f"modules over {MAX_MODULE_LINES} lines: {over}"

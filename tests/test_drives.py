@@ -18,7 +18,7 @@ from actuator_bench.plant.builder import build_model
 from actuator_bench.plant.stepper import Plant
 from actuator_bench.runs.batch import run_batch
 from actuator_bench.runs.runner import run_scenario
-from actuator_bench.studies.probes import probe_motor
+from actuator_bench.studies.drive_probes import probe_motor
 
 #: a second, different motor set: 24 V, Kt != Ke, 4 motors on gear 80, more inductance
 OTHER = ["plant.motors.resistance=2.3", "plant.motors.torque_constant=0.045", "plant.motors.back_emf_constant=0.05",

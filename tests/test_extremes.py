@@ -141,7 +141,8 @@ def test_mujoco_warnings_go_to_the_caller_not_to_a_file(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("module", [
     # a fresh interpreter each: the fast path keeps the physics backend and the run loop, the rest is slow
-    *(pytest.param(m, marks=pytest.mark.slow) for m in ("actuator_bench.plant.builder", "actuator_bench.studies.probes")),
+    *(pytest.param(m, marks=pytest.mark.slow) for m in ("actuator_bench.plant.builder", "actuator_bench.studies.probes",
+                                                        "actuator_bench.studies.drive_probes")),
     "actuator_bench.plant.stepper", "actuator_bench.runs.runner",
     *(pytest.param(m, marks=pytest.mark.slow) for m in ("actuator_bench.studies.check", "actuator_bench.runs.sweep",
                                                         "actuator_bench.runs.batch", "actuator_bench.runs.compare",

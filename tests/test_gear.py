@@ -19,7 +19,7 @@ from actuator_bench.control.laws import tustin_friction
 from actuator_bench.plant import native
 from actuator_bench.plant.builder import build_model
 from actuator_bench.plant.stepper import Plant
-from actuator_bench.studies.probes import gear_full_loss_speed, probe_gear
+from actuator_bench.studies.drive_probes import gear_full_loss_speed, probe_gear
 
 
 @pytest.mark.parametrize("sets, eta, eta_b", [

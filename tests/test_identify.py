@@ -169,7 +169,7 @@ def test_what_the_data_cannot_determine_is_said_and_the_nominal_kept(tmp_path) -
     # what the data do determine still is
     assert ident.coulomb.determined and abs(ident.coulomb.value - 8.0) < 0.1 * 8.0
     assert ident.half_width.determined and abs(ident.half_width.value - 0.01) < 0.1 * 0.01
-    from actuator_bench.studies.identify import nominal_section, write_identified
+    from actuator_bench.studies.identified import nominal_section, write_identified
 
     sec = nominal_section(ident, sc)
     assert sec["friction"]["stribeck"] == sc.nominal.friction.stribeck == 10.0

@@ -87,7 +87,8 @@ def handle(args: argparse.Namespace) -> int:
 
 def _from_experiment(args: argparse.Namespace) -> int:
     from ..outputs.files import IDENTIFY_OUTPUTS, clear_outputs, output_dir, replaced_line, write_run
-    from ..studies.identify import EXPERIMENT, identify, summary_lines, write_identified
+    from ..studies.identified import summary_lines, write_identified
+    from ..studies.identify import EXPERIMENT, identify
 
     sc = load(args, (EXPERIMENT,))
     out = output_dir(args.out, "identify_", sc.name)

@@ -28,7 +28,8 @@ def register(sub: Any) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
-    from ..studies.probes import probe_backlash, probe_friction, probe_gear, probe_motor, probe_presliding
+    from ..studies.drive_probes import probe_gear, probe_motor
+    from ..studies.probes import probe_backlash, probe_friction, probe_presliding
 
     refuse_sets(args, PROBE_KEYS, (), "a key the probes read (plant.*, sim.timestep, sim.control_period, sim.integrator, "
                 "sim.noslip_iterations, name, description)")

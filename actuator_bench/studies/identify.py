@@ -53,29 +53,23 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
-from scipy import optimize, signal, stats
+from scipy import optimize, signal
 
 from ..config.scenario import Scenario
 from ..control.kinds.identification import IDENTIFICATION_KIND, ExperimentPlan, experiment_plan
 from ..control.laws import tustin_friction
 from ..errors import ScenarioError
-from ..outputs.files import atomic_write_text
+from .identified import Estimate, Identified, t_interval
 
 #: the experiment's controller kind (:data:`~actuator_bench.control.kinds.identification.IDENTIFICATION_KIND`)
 EXPERIMENT = IDENTIFICATION_KIND.name
 #: the traces the estimator reads: time, the two encoder readings and the commanded torque (nothing else)
 MEASURED: tuple[str, ...] = ("time", "theta_load_meas", "theta_motor_meas", "u_command")
-#: a parameter is "determined" only if its 95 % interval is narrower than +-this fraction of its value
-MAX_RELATIVE_HALF_WIDTH = 0.5
 #: Savitzky-Golay windows [s] (short: accelerations and the oscillation; long: the friction's velocity) and order
 SG_WINDOW = 0.021
 SG_WINDOW_LONG = 0.101
@@ -93,93 +87,6 @@ MIN_BLOCKS = 5
 #: floor of a plateau mean's standard error, relative to the mean command (the simulation's own consistency:
 #: with ideal encoders a floating plateau's batch means agree to ~1e-8 and two such plateaus would pin the fit)
 SE_FLOOR = 1e-5
-
-
-@dataclass
-class Estimate:
-    """One identified parameter: value, 95 % interval and whether the data determine it (SI)."""
-
-    value: float
-    ci95: tuple[float, float]
-    determined: bool = True
-    reason: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def half_width(self) -> float:
-        """Half the interval's width."""
-        return 0.5 * (self.ci95[1] - self.ci95[0])
-
-    def check(self, what: str) -> Estimate:
-        """Mark the estimate undetermined (with the reason) when its interval is not finite or too wide."""
-        if not self.determined:
-            return self
-        if not (math.isfinite(self.value) and all(math.isfinite(c) for c in self.ci95)):
-            self.determined, self.reason = False, f"{what}: the data give no finite interval"
-        elif self.half_width > MAX_RELATIVE_HALF_WIDTH * abs(self.value):
-            self.determined = False
-            self.reason = (f"{what}: 95 % interval +-{self.half_width:.3g} is wider than "
-                           f"{MAX_RELATIVE_HALF_WIDTH:.0%} of the value {self.value:.4g}")
-        return self
-
-    def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"value": _num(self.value), "ci95": [_num(self.ci95[0]), _num(self.ci95[1])],
-                               "determined": self.determined}
-        if self.reason:
-            out["reason"] = self.reason
-        out.update(self.extra)
-        return out
-
-
-def _num(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
-def _interval(value: float, sd: float, dof: float) -> tuple[float, float]:
-    q = float(stats.t.ppf(0.975, max(dof, 1.0)))
-    return value - q * sd, value + q * sd
-
-
-@dataclass
-class Identified:
-    """Everything ``identify`` estimated, with the diagnostics the intervals rest on."""
-
-    coulomb: Estimate
-    stiction: Estimate
-    viscous: Estimate
-    stribeck: Estimate
-    half_width: Estimate
-    stiffness: Estimate
-    load_inertia: Estimate
-    reducer_side_inertia: Estimate
-    reducer_inertia: Estimate
-    diagnostics: dict[str, Any]
-
-    def to_json(self) -> dict[str, Any]:
-        """The ``identified.json`` document."""
-        return {"friction": {"coulomb": self.coulomb.to_json(), "stiction": self.stiction.to_json(),
-                             "viscous": self.viscous.to_json(), "stribeck": self.stribeck.to_json()},
-                "backlash": {"half_width": self.half_width.to_json(), "stiffness": self.stiffness.to_json()},
-                "load_inertia": self.load_inertia.to_json(),
-                # the keys mean what the scenario's keys of the same names mean (plant./nominal.reducer_inertia:
-                # the output gear), as in nominal.yaml; the reducer-side total is what the data see
-                "reducer_inertia": self.reducer_inertia.to_json(),
-                "reducer_side_inertia": self.reducer_side_inertia.to_json(),
-                "units": {"coulomb": "N*m", "stiction": "N*m", "viscous": "N*m*s/rad", "stribeck": "s/rad",
-                          "half_width": "rad", "stiffness": "N*m/rad", "inertia": "kg*m^2 (output shaft)"},
-                "diagnostics": _jsonable(self.diagnostics)}
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, Mapping):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (float, np.floating)):
-        return _num(float(x))
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    return x
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -469,7 +376,7 @@ class _Estimator:
         if free_jl:
             self.diag["friction_fit"]["load_inertia_sd"] = math.sqrt(max(float(cov5[4, 4]), 0.0))
         names = ("alpha0", "alpha1", "alpha2", "beta")
-        est = [Estimate(float(p[k]), _interval(float(p[k]), math.sqrt(max(cov[k, k], 0.0)), dof)) for k in range(4)]
+        est = [Estimate(float(p[k]), t_interval(float(p[k]), math.sqrt(max(cov[k, k], 0.0)), dof)) for k in range(4)]
         for e, nm in zip(est, names):
             e.check(nm)
         vmin = float(np.min(np.abs(v)))
@@ -537,7 +444,7 @@ class _Estimator:
         disc = val * (wg * self.T) ** 2 / 24.0
         var = float(jb.var(ddof=1)) / jb.size + self._propagate(lambda p: float(block_estimates(p).mean()),
                                                                  self.fric_p, self.fric_cov) + disc * disc
-        est = Estimate(val, _interval(val, math.sqrt(var), jb.size - 1),
+        est = Estimate(val, t_interval(val, math.sqrt(var), jb.size - 1),
                        extra={"quantity": "reducer side: output gear + count*rotor_inertia*gear_ratio^2"})
         amp = float(np.std(self.th_r[m_all] - np.polyval(np.polyfit(self.t[m_all], self.th_r[m_all], 1),
                                                          self.t[m_all])) * math.sqrt(2))
@@ -632,8 +539,8 @@ class _Estimator:
         dnoise = float(1.4826 * np.median(np.abs(r_all - np.median(r_all))))
         self.diag["contact"].update({"delta0": self.delta0, "max_deflection": defl, "deflection_noise": dnoise,
                                      "covariance": cov})
-        self.half_width = Estimate(j0, _interval(j0, sdj, G - 1)).check("half_width")
-        self.stiffness = Estimate(K, _interval(K, sdK, G - 1)).check("stiffness")
+        self.half_width = Estimate(j0, t_interval(j0, sdj, G - 1)).check("half_width")
+        self.stiffness = Estimate(K, t_interval(K, sdK, G - 1)).check("stiffness")
         if self.stiffness.determined and not defl > 3.0 * dnoise:
             self.stiffness.determined = False
             self.stiffness.reason = (f"stiffness: the contact deflected at most {defl:.3g} rad, within 3x the "
@@ -708,7 +615,7 @@ class _Estimator:
         var += dj * dj * self.jr_var
         self.diag["load_inertia"] = {"steps": [i for i, *_ in rows], "dv_load": x, "impulse_net": z,
                                      "per_step": z / x}
-        self.jl = Estimate(jl, _interval(jl, math.sqrt(var), m - 1)).check("load inertia")
+        self.jl = Estimate(jl, t_interval(jl, math.sqrt(var), m - 1)).check("load inertia")
 
     def check_oscillation_inside_play(self) -> None:
         """Mark J_r undetermined unless the oscillation provably stayed off both flanks.
@@ -751,69 +658,3 @@ class _Estimator:
                                f"nominal rotors' reflected {reflected:.4g} kg*m^2")
         return Identified(self.coulomb, self.stiction, self.viscous, self.stribeck, self.half_width, self.stiffness,
                           self.jl, self.jr, gear_est, self.diag)
-
-
-# ---------------------------------------------------------------------------------------------------
-# outputs
-
-
-def nominal_section(ident: Identified, sc: Scenario) -> dict[str, Any]:
-    """The ``nominal:`` mapping: each determined estimate, the scenario's nominal value for the others."""
-    nom = sc.nominal
-
-    def pick(e: Estimate, default: float) -> float:
-        return float(e.value) if e.determined else float(default)
-
-    return {"load_inertia": pick(ident.load_inertia, nom.load_inertia),
-            "reducer_inertia": pick(ident.reducer_inertia, nom.reducer_inertia),
-            "motors": {"rotor_inertia": float(nom.motors.rotor_inertia)},
-            "friction": {"coulomb": pick(ident.coulomb, nom.friction.coulomb),
-                         "stiction": pick(ident.stiction, nom.friction.stiction),
-                         "viscous": pick(ident.viscous, nom.friction.viscous),
-                         "stribeck": pick(ident.stribeck, nom.friction.stribeck)},
-            "backlash": {"half_width": pick(ident.half_width, nom.backlash.half_width),
-                         "stiffness": pick(ident.stiffness, nom.backlash.stiffness)}}
-
-
-def nominal_yaml(ident: Identified, sc: Scenario) -> str:
-    """``nominal.yaml``: a commented ``nominal:`` section (SI) for a scenario file or ``--nominal``."""
-    sec = nominal_section(ident, sc)
-    kept = [name for name, e in (("load_inertia", ident.load_inertia), ("reducer_inertia", ident.reducer_inertia),
-                                 ("friction.coulomb", ident.coulomb), ("friction.stiction", ident.stiction),
-                                 ("friction.viscous", ident.viscous), ("friction.stribeck", ident.stribeck),
-                                 ("backlash.half_width", ident.half_width), ("backlash.stiffness", ident.stiffness))
-            if not e.determined]
-    head = [f"# identified by `actuator-bench identify` on {sc.name} (SI units, output shaft)",
-            "# reducer_inertia = identified reducer-side inertia - count*rotor_inertia*gear_ratio^2 "
-            "(rotor inertia: the scenario's nominal)",
-            "# use: copy into a scenario file, or `actuator-bench run|compare|sweep ... --nominal nominal.yaml`"]
-    if kept:
-        head.append("# not determined by the data, the scenario's nominal kept: " + ", ".join(kept))
-    return "\n".join(head) + "\n" + yaml.safe_dump({"nominal": sec}, sort_keys=False, default_flow_style=False)
-
-
-def write_identified(ident: Identified, sc: Scenario, out: Path) -> tuple[Path, Path]:
-    """Write ``nominal.yaml`` and, last, ``identified.json`` into ``out``, each atomically (a temporary file
-    renamed: never truncated)."""
-    out.mkdir(parents=True, exist_ok=True)
-    pj = out / "identified.json"
-    py = out / "nominal.yaml"
-    atomic_write_text(py, nominal_yaml(ident, sc))
-    atomic_write_text(pj, json.dumps(ident.to_json(), indent=2) + "\n")
-    return pj, py
-
-
-def summary_lines(ident: Identified) -> list[str]:
-    """One line per parameter: value, interval, or why it is not determined."""
-    rows = [("friction.coulomb", ident.coulomb, "N*m"), ("friction.stiction", ident.stiction, "N*m"),
-            ("friction.viscous", ident.viscous, "N*m*s/rad"), ("friction.stribeck", ident.stribeck, "s/rad"),
-            ("backlash.half_width", ident.half_width, "rad"), ("backlash.stiffness", ident.stiffness, "N*m/rad"),
-            ("load_inertia", ident.load_inertia, "kg*m^2"),
-            ("reducer-side inertia", ident.reducer_side_inertia, "kg*m^2"),
-            ("reducer_inertia (gear)", ident.reducer_inertia, "kg*m^2")]
-    out = []
-    for name, e, unit in rows:
-        ci = f"[{e.ci95[0]:.5g}, {e.ci95[1]:.5g}]"
-        tail = "" if e.determined else f"  NOT DETERMINED: {e.reason}"
-        out.append(f"{name:<24} {e.value:>12.6g} {unit:<10} 95% {ci}{tail}")
-    return out
