@@ -107,9 +107,9 @@ def probe_motor(sc: Scenario, points_per_sign: int = 10, settle_time: float = 0.
     drive's largest set point, which the drive's voltage limit then caps), and again with the motors
     switched off (their actuator group disabled; rotor inertia stays). Means over the last ``window``.
     Under ``sim.integrator`` euler or rk4 the servo's low gain is helped by the expected steady
-    torque fed forward (as in :func:`~actuator_bench.studies.probes.probe_friction`). With ``plant.motors.thermal`` every winding is
-    held at the reference temperature during the probe (:func:`thermal_slots`), so R is
-    ``plant.motors.resistance`` as in the model column.
+    torque fed forward (as in :func:`~actuator_bench.studies.probes.probe_friction`). With
+    ``plant.motors.thermal`` every winding is held at the reference temperature during the probe
+    (:func:`thermal_slots`), so R is ``plant.motors.resistance`` as in the model column.
     """
     mo = sc.plant.motors
     if not mo.is_dcmotor:
