@@ -12,7 +12,9 @@ values: it is listed as such and scored at its defaults only.
 
 The tasks are plants and references the tuner never saw (steps, ramps, kicks, model mismatch, LuGre, a
 voltage drive, faults, coarse encoders), except the two tasks that are the bases' own sines (``sine``,
-``sine_bench``), on which the tune is in-sample.
+``sine_bench``), on which the tune is in-sample. With ``--tasks`` (multi-task tuning, ``tune --tasks all``)
+every trial runs all the tasks of its base on the nominal model: the references, durations, sensors and
+nameplate drives are then in-sample, the plants (faults, mismatch, LuGre, spread) are still unseen.
 
 Writes into ``--out``: ``tune/BASE/KIND/`` (each tune's outputs), ``suite/suite.json`` and
 ``suite/report.html``, ``fair_suite.json`` (the table's numbers); prints the Markdown table docs/suite.md holds.
@@ -26,6 +28,8 @@ Usage::
 
     python scripts/fair_suite.py --trials 24 --seed 0 --jobs 2 --out runs/fair_suite
     python scripts/fair_suite.py --table runs/fair_suite/fair_suite.json      # the tables again
+    python scripts/fair_suite.py --tasks --kinds pd,coulomb_ff,pid,pid_ff,dob,paper_smooth,backlash_servo \
+        --out runs/fair_suite_tasks      # multi-task tuning: each tune over every task of its base (tune --tasks all)
 """
 
 from __future__ import annotations
@@ -45,13 +49,13 @@ from actuator_bench.outputs.report import report_html
 from actuator_bench.runs.suite import TASKS, read_tuned, run_suite, suite_document
 
 
-def _tune(args: tuple[str, str, int, int, str]) -> dict[str, Any]:
+def _tune(args: tuple[str, str, int, int, str, str | None]) -> dict[str, Any]:
     """One tune (base, kind) written into its directory; what the table needs of it."""
     from actuator_bench.studies.tune import plan_tune, run_tune, write_tune
 
-    base, kind, trials, seed, out = args
+    base, kind, trials, seed, out, tasks = args
     t0 = time.perf_counter()
-    res = run_tune(plan_tune(base, [], kind, trials=trials, seed=seed, on="nominal"), nthread=1)
+    res = run_tune(plan_tune(base, [], kind, trials=trials, seed=seed, on="nominal", tasks=tasks), nthread=1)
     write_tune(Path(out), res)
     return {"base": base, "kind": kind, "dir": out, "wall_s": time.perf_counter() - t0,
             "acceptable_trials": sum(1 for t in res.trials if t.acceptable),
@@ -97,6 +101,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2, help="tunes run at once (processes)")
     ap.add_argument("--kinds", default=None, help="comma-separated kinds (default: every tracking kind with tunables)")
+    ap.add_argument("--tasks", action="store_true",
+                    help="multi-task tuning: each tune runs every task of its base (tune --tasks all) instead of the "
+                         "base's own sine")
     ap.add_argument("--out", default="runs/fair_suite")
     ap.add_argument("--table", default=None, metavar="FAIR_SUITE_JSON", help="only print the tables of an earlier run")
     a = ap.parse_args()
@@ -106,7 +113,7 @@ def main() -> None:
     out = Path(a.out)
     kinds = a.kinds.split(",") if a.kinds else [k for k in compared_kinds() if REGISTRY[k].tunable]
     bases = list(dict.fromkeys(t.scenario for t in TASKS))
-    jobs = [(b, k, a.trials, a.seed, str(out / "tune" / b / k)) for k in kinds for b in bases]
+    jobs = [(b, k, a.trials, a.seed, str(out / "tune" / b / k), "all" if a.tasks else None) for k in kinds for b in bases]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
         tunes = list(pool.map(_tune, jobs))
@@ -124,7 +131,7 @@ def main() -> None:
     atomic_write_text(out / "suite" / "report.html", report_html(doc, traces))
     table = {k: {"defaults": doc["score"][k], "tuned": doc["score"].get(k + "@tuned"),
                  "tunes": {b: found[(b, k)] for b in bases}} for k in kinds}
-    summary = {"trials": a.trials, "seed": a.seed, "bases": bases, "kinds": table, "ranking": doc["ranking"],
+    summary = {"trials": a.trials, "seed": a.seed, "tasks": a.tasks, "bases": bases, "kinds": table, "ranking": doc["ranking"],
                "tune_wall_s": tune_s, "suite_wall_s": suite_s, "load_average": list(os.getloadavg()), "cpus": os.cpu_count()}
     (out / "fair_suite.json").write_text(json.dumps(summary, indent=1, sort_keys=True, default=str))
     print(render(summary))

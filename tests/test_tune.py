@@ -194,7 +194,85 @@ def test_cli_tune_writes_its_files_and_tuned_yaml_reruns_to_the_bit(cli_in_proce
     assert dict(tune.params) == doc["best"]["params"] and tune.doc["tune_overrides"] == ["sim.duration=2.0"]
 
 
+# ---------------------------------------------------------------------------------------------- multi-task mode
+
+def test_multi_task_value_is_the_geo_mean_of_separate_runs_of_the_tasks():
+    """On the plant, each task's simulation is the suite's task as `run` runs it (bit-identical), the value the
+    geo-mean of their rms errors, and a trial acceptable only when every task is."""
+    from actuator_bench.runs.suite import TASKS
+
+    plan = plan_tune("paper_simulation", [], "pd", trials=2, seed=3, on="plant", tasks="sine,step")
+    assert [t["name"] for t in plan.tasks] == ["sine", "step"] and plan.objective == "geomean"
+    res = _tuned(plan)
+    by_name = {t.name: t for t in TASKS}
+    for t in res.trials:
+        extra = [f"controller.{k}={v!r}" for k, v in t.params.items() if v is not None]
+        sep = [run_scenario(by_name[n].scenario_for("pd", extra)).metrics for n in ("sine", "step")]
+        rms = [m["rms_error"] for m in sep]
+        assert t.draws_rms == rms                                       # the suite's cells, to the bit
+        assert t.rms_error == pytest.approx(math.sqrt(rms[0] * rms[1]), rel=1e-12)
+        assert t.acceptable is all(m["acceptable"] for m in sep)
+    assert res.trials[1].params != res.trials[0].params              # TPE's values were run
+
+
+def test_multi_task_on_nominal_keeps_the_references_and_the_nameplate_and_drops_the_unknown_plant():
+    plan = plan_tune("paper_simulation", [], "pid_ff", tasks="all")
+    rec = {t["name"]: t for t in plan.tasks}
+    assert len(rec) == 12 and len(plan.draws) == len(plan.draw_bases) == 8
+    # what the nominal model cannot describe is dropped, and the tasks that then coincide run once
+    assert rec["friction_mismatch"]["same_as"] == rec["inertia_mismatch"]["same_as"] == "sine"
+    assert rec["kick_offset"]["same_as"] == "step" and rec["lugre_plant"]["same_as"] == "slow_sine"
+    assert rec["motor_short"]["dropped"] == ["plant.faults=[{time: 10, kind: short, motor: 2}]"]
+    assert rec["voltage_drive"]["dropped"] == [] and "plant.motors.drive=voltage" in rec["voltage_drive"]["overrides"]
+    nominal = load_scenario("paper_simulation").nominal
+    for raw in plan.draw_bases:
+        sc = scenario_from_dict(raw)
+        assert sc.plant.faults == () or not sc.plant.faults
+        assert sc.plant.friction.model == "tustin" and sc.plant.friction.coulomb == nominal.friction.coulomb
+        assert sc.plant.load_inertia == nominal.load_inertia and sc.plant.motors.spread is None
+    volt = scenario_from_dict(plan.draw_bases[rec["voltage_drive"]["draw"]])
+    assert volt.plant.motors.drive == "voltage" and volt.plant.motors.resistance == nominal.motors.resistance
+    # each draw's own duration and reference; the scenario's --set applies after the task's
+    step = scenario_from_dict(plan.draw_bases[rec["step"]["draw"]])
+    assert step.reference.kind == "step" and step.sim.duration == 10.0
+    assert plan.steps_per_trial == sum(scenario_from_dict(r).sim.n_control for r in plan.draw_bases)
+    short = plan_tune("paper_simulation", ["sim.duration=3"], "pid_ff", tasks="step,sine")
+    assert [scenario_from_dict(r).sim.duration for r in short.draw_bases] == [3.0, 3.0]
+    bench = plan_tune("paper_experiment", [], "pid_ff", tasks="all")
+    assert [t["name"] for t in bench.tasks] == ["sine_bench", "chirp", "step_small_bench", "ramp_slow_bench",
+                                                 "motor_spread"]
+    assert bench.tasks[-1]["dropped"] == ["plant.motors.spread={torque_constant: 0.1, resistance: 0.1, seed: 3}"]
+
+
+def test_cli_multi_task_tune_is_read_by_the_suite(cli_in_process, tmp_path):
+    out = tmp_path / "t"
+    r = cli_in_process("tune", "paper_simulation", "--kind", "pd", "--trials", "2", "--tasks", "sine,slow_sine",
+                       "--set", "sim.duration=2", "--out", out, "--quiet")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((out / "tune.json").read_text())
+    assert doc["objective"] == "geomean" and [t["name"] for t in doc["tasks"]] == ["sine", "slow_sine"]
+    assert len(doc["draws"]) == 2 and all(len(t["draws_rms_error"]) == 2 for t in doc["trials"])
+    from actuator_bench.runs.suite import read_tune
+
+    kind, tune = read_tune(str(out))
+    assert kind == "pd" and tune.doc["tune_tasks"] == ["sine", "slow_sine"] and tune.doc["objective"] == "geomean"
+
+
+def test_cli_multi_task_refuses_a_scenario_that_is_no_tasks_base(cli_in_process, tmp_path):
+    f = tmp_path / "mine.yaml"
+    f.write_text(load_scenario("paper_simulation").to_yaml())
+    r = cli_in_process("tune", f, "--kind", "pd", "--tasks", "all", "--out", tmp_path / "never")
+    assert r.returncode == 2 and "is no task's base" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert not (tmp_path / "never").exists()
+
+
 @pytest.mark.parametrize("args, needle", [
+    (["--kind", "pd", "--tasks", "sine", "--random", "plant.load_inertia=uniform(8,12)", "--n", "2"],
+     "either --tasks (the suite's tasks) or --random"),
+    (["--kind", "pd", "--tasks", "sinee"], "did you mean sine?"),
+    (["--kind", "pd", "--tasks", "sine_bench"], "task sine_bench is built on paper_experiment"),
+    (["--kind", "pd", "--tasks", "motor_short", "--on", "plant"], "tasks without plant.faults to tune --on plant"),
+    (["--kind", "pd", "--tasks", ""], "all, or comma-separated task names"),
     (["--kind", "pid_f"], "did you mean pid_ff?"),
     (["--kind", "identification"], "an experiment tracks no reference"),
     (["--kind", "pd", "--keys", "kpp"], "did you mean kp?"),

@@ -30,6 +30,9 @@ def register(sub: Any) -> None:
     sp.add_argument("--n", type=int, default=None, help="number of plant draws per trial (with --random)")
     sp.add_argument("--objective", default=None, metavar="worst|q90",
                     help="over the draws (with --random): worst (default) the largest rms error, q90 its 90th percentile")
+    sp.add_argument("--tasks", default=None, metavar="all|T1,T2",
+                    help="multi-task tuning: the suite's tasks built on SCENARIO (all, or their names) run by every "
+                         "trial; the objective is the geo-mean of their rms errors, acceptable only when every task is")
     options.out(sp, "output directory (default runs/tune_<scenario name>_<kind>)")
     sp.add_argument("--threads", type=int, default=None, help="mujoco.batch lanes of a trial's draws (default: one per CPU)")
     options.quiet(sp)
@@ -48,12 +51,14 @@ def handle(args: argparse.Namespace) -> int:
     if keys is not None and any(not k.strip() for k in keys):
         raise ScenarioError("--keys", args.keys, "comma-separated tunable keys, none empty")
     plan = plan_tune(args.scenario, args.overrides, args.kind, keys, args.trials, args.seed, args.on, args.random,
-                     args.n, args.objective)
+                     args.n, args.objective, args.tasks)
     out = output_dir(args.out, "tune_", f"{plan.scenario.name}_{plan.kind}")
     if not_started(stop, "the tune"):
         return stop.exit_status
     note(replaced_line(out, clear_outputs(out, TUNE_OUTPUTS)))
     draws = f", {len(plan.draws)} plant draws each" if plan.random else ""
+    if plan.tasks:
+        draws = f", {len(plan.tasks)} tasks ({len(plan.draws)} distinct simulations) each"
     bar = progress(args, f"tune {plan.scenario.name} --kind {plan.kind} ({plan.trials} trials{draws}, on {plan.on})",
                    delay=0.5)
     try:

@@ -339,6 +339,7 @@ def read_tune(path: str) -> tuple[str, Tune]:
         raise ScenarioError("--tuned", f"{f}: on={on!r}", "nominal or plant")
     record = {"seed": doc.get("seed"), "trials": len(doc.get("trials") or []), "objective": doc.get("objective"),
               "random": doc.get("random") or [], "tune_overrides": doc.get("overrides"),
+              "tune_tasks": [t.get("name") for t in doc.get("tasks") or [] if isinstance(t, dict)],
               "best_trial": best.get("number"), "best_rms_error": best.get("rms_error")}
     return kind, Tune(str(f), doc["scenario"], on, tuple(params), record)
 
@@ -737,5 +738,7 @@ def format_scorecard(doc: Mapping[str, Any]) -> str:
         for tune in t["tunes"]:
             values = ", ".join(f"{k}={'rule' if v is None else f'{v:.4g}'}" for k, v in tune["params"].items())
             on = "the nominal model" if tune["on"] == "nominal" else "the plant's truth"
+            if tune.get("tune_tasks"):
+                on += f" over the tasks {', '.join(tune['tune_tasks'])}"
             rows.append(f"{label}: on the tasks of {tune['scenario']}, tuned on {on} ({values}; {tune['source']})")
     return "\n".join(rows)

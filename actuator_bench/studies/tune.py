@@ -27,6 +27,16 @@ Robust mode (``random`` with ``n`` draws, ``plant.*`` keys only): every trial ru
 rms error of the draws (``worst``) or their 90th percentile (``q90``, numpy's linear interpolation), and it
 is acceptable only when every draw is. The nominal model is never drawn: the controller believes the same.
 
+Multi-task mode (``tasks``: ``all`` or names of the suite's tasks, :data:`actuator_bench.runs.suite.TASKS`, built on
+the scenario tuned): every trial runs the scenario under each task's overrides, its references, durations,
+sensors and scoring windows; its value is the **geo-mean** of the tasks' rms errors (``geomean``: the ranking
+the suite's geo-mean of rms/pd gives, pd's rms being the same in every trial), and it is acceptable only when
+every task is. On ``nominal`` a task's ``plant.*`` overrides that the nominal model does not describe (its
+faults, its mismatched friction or inertia, a LuGre plant, a motor spread) are dropped, the nameplate ones
+(``plant.motors.drive``, ...) kept, and tasks that become the same simulation are run once
+(``tune.json``'s ``tasks`` says what each became). The scenario's own ``--set`` overrides apply after a task's
+and replace a task's value of the same key.
+
 Outputs (:func:`write_tune`): ``tune.json``, ``trials.csv``, ``history.png``, ``tuned.yaml``. ``tuned.yaml``
 is the scenario **as given** (its plant, its nominal) with the best trial's values: what would be deployed;
 ``tune.json``'s ``tuned_yaml`` holds its rms error and verdict from a final run of exactly that file, which
@@ -60,9 +70,9 @@ from ..runs.runner import run_scenario
 from ..runs.stop import StopRequest
 from ..runs.sweep import parse_sweep
 
-__all__ = ["ON", "OBJECTIVES", "TUNE_OUTPUTS", "NAMEPLATE_KEYS", "Q90", "TunePlan", "TuneResult", "Trial", "tunable_keys",
-           "tunables_table", "nominal_plant", "plan_tune", "run_tune", "tuned_scenario", "rank_key", "tune_document",
-           "write_tune", "write_history"]
+__all__ = ["ON", "OBJECTIVES", "GEOMEAN", "TUNE_OUTPUTS", "NAMEPLATE_KEYS", "Q90", "TunePlan", "TuneResult", "Trial",
+           "tunable_keys", "tunables_table", "nominal_plant", "plan_tune", "run_tune", "tuned_scenario", "rank_key",
+           "tune_document", "write_tune", "write_history"]
 
 #: what a trial is simulated on: the plant built from the nominal model, or the scenario's plant as given
 ON = ("nominal", "plant")
@@ -70,6 +80,8 @@ ON = ("nominal", "plant")
 OBJECTIVES = ("worst", "q90")
 #: the quantile of ``q90`` [-]
 Q90 = 0.9
+#: the objective of multi-task mode: the geo-mean of the tasks' rms errors
+GEOMEAN = "geomean"
 #: what ``tune`` writes into ``--out`` (and replaces there)
 TUNE_OUTPUTS = ("tune.json", "trials.csv", "history.png", "tuned.yaml")
 #: the plant keys (dotted under ``plant.``) the nominal plant keeps from the scenario: the nameplate and the
@@ -177,23 +189,29 @@ class TunePlan:
     objective: str = "rms"
     defaults: dict[str, Any] = field(default_factory=dict)
     overrides: tuple[str, ...] = ()     # the --set overrides of the scenario as given
+    tasks: list[dict[str, Any]] = field(default_factory=list)   # multi-task mode: what each task became
+    draw_steps: list[int] = field(default_factory=list)         # control steps of each draw (multi-task mode)
+    draw_bases: list[dict[str, Any]] = field(default_factory=list)  # multi-task mode: each draw's whole mapping
 
     @property
     def steps_per_trial(self) -> int:
         """Control steps of one trial (every draw) [-]: the unit of the progress reports."""
+        if self.draw_steps:
+            return sum(self.draw_steps)
         return self.scenario.sim.n_control * len(self.draws)
 
 
 def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Sequence[str] | None = None,
               trials: int = 24, seed: int = 0, on: str = "nominal", random: Sequence[str] = (), n: int | None = None,
-              objective: str | None = None) -> TunePlan:
+              objective: str | None = None, tasks: str | None = None) -> TunePlan:
     """Check every option and build the plan; each refusal is one :class:`ScenarioError` naming the option.
 
     ``source``/``overrides``: the scenario and ``--set`` (a tuned key set there is trial 0's value); ``kind`` the
     kind tuned (``controller.kind`` of every trial); ``keys`` a subset of its tunable keys (None: all);
     ``trials`` >= 1; ``seed`` the sampler's (and the draws') seed; ``on`` one of :data:`ON`;
     ``random``/``n``/``objective`` the robust mode (``plant.*`` keys, ``n`` >= 1 draws, one of
-    :data:`OBJECTIVES`, default ``worst``).
+    :data:`OBJECTIVES`, default ``worst``); ``tasks`` the multi-task mode (``all`` or ``"a,b"``: suite tasks built
+    on ``source``, a built-in base; not with ``random``).
     """
     tunables = _select(tunable_keys(kind), keys)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
@@ -208,6 +226,8 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
                 raise ScenarioError(flag, value, "--random KEY=normal(mu,sd)|uniform(a,b) (it applies to the plant draws only)")
     elif objective is not None and objective not in OBJECTIVES:
         raise ScenarioError("--objective", objective, " or ".join(OBJECTIVES), did_you_mean(objective, OBJECTIVES))
+    if tasks is not None and random:
+        raise ScenarioError("--tasks", tasks, "either --tasks (the suite's tasks) or --random (plant draws), not both")
     for a in overrides:
         key = a.split("=", 1)[0].strip()
         if key == "controller.kind" or key == "controller":
@@ -248,8 +268,67 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
         raise ScenarioError("plant.faults", f"{len(sc.plant.faults)} entries", "[] to tune on the plant (the trials run "
                             "on mujoco.batch, which simulates no scheduled faults); or --on nominal")
     defaults = {t.key: _lookup(sc.controller, t.key) for t in tunables}
-    return TunePlan(sc, given, tuning, kind, tunables, trials, seed, on, tuple(random), draws,
+    plan = TunePlan(sc, given, tuning, kind, tunables, trials, seed, on, tuple(random), draws,
                     (objective or "worst") if random else "rms", defaults, tuple(overrides))
+    if tasks is not None:
+        _plan_tasks(plan, str(source), tasks)
+    return plan
+
+
+def _plan_tasks(plan: TunePlan, source: str, names: str) -> None:
+    """Multi-task mode: one draw per distinct simulation the tasks give (the module docstring)."""
+    from ..runs.suite import TASKS, select_tasks
+
+    if not names.strip():
+        raise ScenarioError("--tasks", names, "all, or comma-separated task names of the suite")
+    chosen = tuple(t for t in TASKS if t.scenario == source) if names.strip() == "all" else select_tasks(names)
+    if not chosen:
+        bases = ", ".join(dict.fromkeys(t.scenario for t in TASKS))
+        raise ScenarioError("--tasks", names, f"tasks built on the scenario tuned; {source!r} is no task's base "
+                            f"(the bases: {bases})")
+    draws: list[list[str]] = []
+    records: list[dict[str, Any]] = []
+    for task in chosen:
+        if task.scenario != source:
+            raise ScenarioError("--tasks", task.name, f"a task built on the scenario tuned, {source} (task {task.name} "
+                                f"is built on {task.scenario}: tune that base with its own tasks)")
+        kept: list[str] = []
+        dropped: list[str] = []
+        for o in task.overrides:
+            key = o.split("=", 1)[0].strip()
+            plant_only = _under(key, "plant") and not any(_under(key, "plant." + k) for k in NAMEPLATE_KEYS)
+            (dropped if plan.on == "nominal" and plant_only else kept).append(o)
+            if plan.on == "plant" and _under(key, "plant.faults"):
+                raise ScenarioError("--tasks", task.name, "tasks without plant.faults to tune --on plant (the trials "
+                                    "run on mujoco.batch, which simulates no scheduled faults); or --on nominal")
+        # the scenario's own --set wins over a task's value of the same key
+        mine = {o.split("=", 1)[0].strip() for o in plan.overrides}
+        replaced = [o for o in kept if o.split("=", 1)[0].strip() in mine]
+        kept = [o for o in kept if o not in replaced]
+        draw = [*kept, *plan.overrides]
+        record: dict[str, Any] = {"name": task.name, "overrides": kept, "dropped": dropped}
+        if replaced:
+            record["replaced_by_set"] = replaced
+        if draw in draws:
+            record["same_as"] = records[draws.index(draw)]["name"]
+            records.append(record)
+            continue
+        where = "the plant built from the nominal model" if plan.on == "nominal" else "the scenario's plant"
+        try:
+            # the task as given (its nameplate may differ from the scenario's: a drive), then its nominal plant
+            raw = parse_yaml(load_scenario(source, [*draw, f"controller.kind={plan.kind}"], (plan.kind,)).to_yaml())
+            if plan.on == "nominal":
+                raw["plant"] = nominal_plant(raw)
+                raw["description"] = f"{raw.get('description') or ''} [plant built from the nominal model]".strip()
+            sc = scenario_from_dict(raw)
+        except ScenarioError as exc:
+            raise ScenarioError(exc.key, exc.value, f"{exc.expected} (task {task.name} of --tasks, on {where})") from None
+        record["draw"] = len(draws)
+        draws.append(draw)
+        records.append(record)
+        plan.draw_bases.append(raw)
+        plan.draw_steps.append(sc.sim.n_control)
+    plan.draws, plan.tasks, plan.objective = draws, records, GEOMEAN
 
 
 def _lookup(obj: Any, dotted: str) -> Any:
@@ -327,6 +406,8 @@ def _score(plan: TunePlan, number: int, params: dict[str, Any], metrics: list[di
     diverged = any(m.get("status") == "diverged" for m in metrics)
     if plan.objective == "q90":
         value = float(np.percentile(np.array(rms), 100 * Q90)) if all(map(math.isfinite, rms)) else math.inf
+    elif plan.objective == GEOMEAN:
+        value = math.exp(float(np.mean(np.log(rms)))) if all(math.isfinite(v) and v > 0 for v in rms) else math.inf
     else:
         value = max(rms)
     status = "diverged" if diverged else "ok" if all(ok) else "unacceptable"
@@ -367,11 +448,14 @@ def run_tune(plan: TunePlan, progress: Callable[[float, float], None] | None = N
             params = dict(plan.defaults)
         else:
             params = {t.key: ot.suggest_float(t.key, t.low, t.high, log=t.log) for t in plan.keys}
-        scs = [scenario_from_dict(plan.tuning, _overrides(params) + d) for d in plan.draws]
+        if plan.draw_bases:     # multi-task mode: each task's whole mapping
+            scs = [scenario_from_dict(base, _overrides(params)) for base in plan.draw_bases]
+        else:
+            scs = [scenario_from_dict(plan.tuning, _overrides(params) + d) for d in plan.draws]
 
-        def report(k: float, n: float, _base: int = number * per, _m: int = len(scs)) -> None:
-            if progress is not None:
-                progress(_base + k * _m, total)
+        def report(k: float, n: float, _base: int = number * per) -> None:
+            if progress is not None and n > 0:
+                progress(_base + per * k / n, total)
         metrics = [r.metrics for r in run_batch(scs, nthread=nthread, progress=report, stop=stop)]
         trial = _score(plan, number, params, metrics)
         trials.append(trial)
@@ -423,7 +507,8 @@ def tune_document(res: TuneResult) -> dict[str, Any]:
     on = ("nominal: the plant built from the scenario's nominal model (the tuner never simulated the scenario's "
           "plant)" if plan.on == "nominal" else "plant: the scenario's plant as simulated (tuned on the plant's truth)")
     objective = {"rms": "rms_error of the run", "worst": "the largest rms_error of the plant draws",
-                 "q90": f"the {int(100 * Q90)}th percentile (numpy, linear) of the plant draws' rms_error"}[plan.objective]
+                 "q90": f"the {int(100 * Q90)}th percentile (numpy, linear) of the plant draws' rms_error",
+                 GEOMEAN: "the geo-mean of the rms_error of the tasks' distinct simulations (tasks)"}[plan.objective]
     doc: dict[str, Any] = {
         "scenario": plan.scenario.name,
         "overrides": list(plan.overrides),
@@ -438,9 +523,11 @@ def tune_document(res: TuneResult) -> dict[str, Any]:
         "objective": plan.objective,
         "objective_means": objective + ", subject to acceptability: acceptable trials rank first (an unacceptable or "
                            "diverged trial never wins), then the smaller value, then the earlier trial"
-                           + ("; a trial is acceptable only when every draw is" if plan.random else ""),
+                           + ("; a trial is acceptable only when every draw is" if plan.random else "")
+                           + ("; a trial is acceptable only when every task is" if plan.tasks else ""),
         "random": list(plan.random),
-        "draws": plan.draws if plan.random else [],
+        "draws": plan.draws if plan.random or plan.tasks else [],
+        "tasks": plan.tasks,
         "best": None if res.best is None else res.best.doc(),
         "defaults": res.trials[0].doc() if res.trials else None,
         "trials": [t.doc() for t in res.trials],
@@ -493,7 +580,8 @@ def write_history(path: Path, res: TuneResult) -> None:
     fin = res.finished
     ok = [t for t in fin if t.acceptable and math.isfinite(t.rms_error)]
     bad = [t for t in fin if not t.acceptable and math.isfinite(t.rms_error)]
-    what = "rms_error [rad]" if res.plan.objective == "rms" else f"{res.plan.objective} rms_error of the draws [rad]"
+    what = {"rms": "rms_error [rad]", GEOMEAN: "geo-mean rms_error of the tasks [rad]"}.get(
+        res.plan.objective, f"{res.plan.objective} rms_error of the draws [rad]")
     if ok:
         ax.plot([t.number for t in ok], [t.rms_error for t in ok], "o", color="C0", label="acceptable trial")
         run, xs, ys = math.inf, [], []
