@@ -309,10 +309,6 @@ def _plan_tasks(plan: TunePlan, source: str, names: str) -> None:
         record: dict[str, Any] = {"name": task.name, "overrides": kept, "dropped": dropped}
         if replaced:
             record["replaced_by_set"] = replaced
-        if draw in draws:
-            record["same_as"] = records[draws.index(draw)]["name"]
-            records.append(record)
-            continue
         where = "the plant built from the nominal model" if plan.on == "nominal" else "the scenario's plant"
         try:
             # the task as given (its nameplate may differ from the scenario's: a drive), then its nominal plant
@@ -323,6 +319,11 @@ def _plan_tasks(plan: TunePlan, source: str, names: str) -> None:
             sc = scenario_from_dict(raw)
         except ScenarioError as exc:
             raise ScenarioError(exc.key, exc.value, f"{exc.expected} (task {task.name} of --tasks, on {where})") from None
+        same = [i for i, b in enumerate(plan.draw_bases) if b == raw]    # the same simulation: run once
+        if same:
+            record["same_as"] = next(r["name"] for r in records if r.get("draw") == same[0])
+            records.append(record)
+            continue
         record["draw"] = len(draws)
         draws.append(draw)
         records.append(record)
