@@ -212,6 +212,7 @@ def test_multi_task_value_is_the_geo_mean_of_separate_runs_of_the_tasks():
         assert t.draws_rms == rms                                       # the suite's cells, to the bit
         assert t.rms_error == pytest.approx(math.sqrt(rms[0] * rms[1]), rel=1e-12)
         assert t.acceptable is all(m["acceptable"] for m in sep)
+        assert t.draws_unacceptable == [i for i, m in enumerate(sep) if not m["acceptable"]]
     assert res.trials[1].params != res.trials[0].params              # TPE's values were run
 
 

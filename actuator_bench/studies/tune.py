@@ -353,6 +353,7 @@ class Trial:
     violations: list[str]
     draws_rms: list[float] | None = None
     draws_acceptable: int | None = None
+    draws_unacceptable: list[int] | None = None     # the draws (tasks' simulations) that were not acceptable
 
     @property
     def finished(self) -> bool:
@@ -365,6 +366,7 @@ class Trial:
         if self.draws_rms is not None:
             out["draws_rms_error"] = [_num(v) for v in self.draws_rms]
             out["draws_acceptable"] = self.draws_acceptable
+            out["draws_unacceptable"] = self.draws_unacceptable
         return out
 
 
@@ -414,7 +416,8 @@ def _score(plan: TunePlan, number: int, params: dict[str, Any], metrics: list[di
     status = "diverged" if diverged else "ok" if all(ok) else "unacceptable"
     robust = plan.objective != "rms"
     return Trial(number, params, value, all(ok), status, violations,
-                 rms if robust else None, sum(ok) if robust else None)
+                 rms if robust else None, sum(ok) if robust else None,
+                 [i for i, a in enumerate(ok) if not a] if robust else None)
 
 
 def run_tune(plan: TunePlan, progress: Callable[[float, float], None] | None = None,
