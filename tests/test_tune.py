@@ -196,6 +196,7 @@ def test_cli_tune_writes_its_files_and_tuned_yaml_reruns_to_the_bit(cli_in_proce
 
 # ---------------------------------------------------------------------------------------------- multi-task mode
 
+@pytest.mark.slow
 def test_multi_task_value_is_the_geo_mean_of_separate_runs_of_the_tasks():
     """On the plant, each task's simulation is the suite's task as `run` runs it (bit-identical), the value the
     geo-mean of their rms errors, and a trial acceptable only when every task is."""
@@ -253,6 +254,9 @@ def test_cli_multi_task_tune_is_read_by_the_suite(cli_in_process, tmp_path):
     doc = json.loads((out / "tune.json").read_text())
     assert doc["objective"] == "geomean" and [t["name"] for t in doc["tasks"]] == ["sine", "slow_sine"]
     assert len(doc["draws"]) == 2 and all(len(t["draws_rms_error"]) == 2 for t in doc["trials"])
+    for t in doc["trials"]:     # the value is the geo-mean of the tasks' (separate runs: the slow test above)
+        assert t["rms_error"] == pytest.approx(math.sqrt(t["draws_rms_error"][0] * t["draws_rms_error"][1]), rel=1e-12)
+        assert t["acceptable"] is (t["draws_unacceptable"] == [])
     from actuator_bench.runs.suite import read_tune
 
     kind, tune = read_tune(str(out))
