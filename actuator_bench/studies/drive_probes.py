@@ -69,7 +69,7 @@ class MotorProbe:
     def write_csv(self, path: Path) -> None:
         """``motor.csv`` with header ``omega,torque_measured,torque_model``."""
         write_csv_columns(path, ("omega", "torque_measured", "torque_model"),
-                   (self.omega, self.torque_measured, self.torque_model))
+                          (self.omega, self.torque_measured, self.torque_model))
 
     def summary(self) -> str:
         return (f"motor: worst |measured - count*gear*Kt*(V - Ke*gear*w)/R (clipped at the current limit)| = "

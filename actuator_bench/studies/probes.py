@@ -105,7 +105,7 @@ class FrictionProbe:
     def write_csv(self, path: Path) -> None:
         """``friction.csv`` with header ``omega,torque_measured,torque_model``."""
         write_csv_columns(path, ("omega", "torque_measured", "torque_model"),
-                   (self.omega, self.torque_measured, self.torque_model))
+                          (self.omega, self.torque_measured, self.torque_model))
 
     def summary(self) -> str:
         ref = "eq (2)" if self.model == "tustin" else "LuGre steady state"
@@ -145,7 +145,7 @@ class BacklashProbe:
     def write_csv(self, path: Path) -> None:
         """``backlash.csv`` with header ``delta_theta,torque_measured,torque_model``."""
         write_csv_columns(path, ("delta_theta", "torque_measured", "torque_model"),
-                   (self.delta_theta, self.torque_measured, self.torque_model))
+                          (self.delta_theta, self.torque_measured, self.torque_model))
 
     def summary(self) -> str:
         return (f"backlash: inside |dtheta| < 0.95 j0 the worst |C| = {self.worst_inside_rel * 100:.3g} % of K*j0; "
