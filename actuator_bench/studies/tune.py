@@ -288,6 +288,7 @@ def _plan_tasks(plan: TunePlan, source: str, names: str) -> None:
                             f"(the bases: {bases})")
     draws: list[list[str]] = []
     records: list[dict[str, Any]] = []
+    mine = {o.split("=", 1)[0].strip() for o in plan.overrides}    # the scenario's own --set wins over a task's
     for task in chosen:
         if task.scenario != source:
             raise ScenarioError("--tasks", task.name, f"a task built on the scenario tuned, {source} (task {task.name} "
@@ -301,8 +302,6 @@ def _plan_tasks(plan: TunePlan, source: str, names: str) -> None:
             if plan.on == "plant" and _under(key, "plant.faults"):
                 raise ScenarioError("--tasks", task.name, "tasks without plant.faults to tune --on plant (the trials "
                                     "run on mujoco.batch, which simulates no scheduled faults); or --on nominal")
-        # the scenario's own --set wins over a task's value of the same key
-        mine = {o.split("=", 1)[0].strip() for o in plan.overrides}
         replaced = [o for o in kept if o.split("=", 1)[0].strip() in mine]
         kept = [o for o in kept if o not in replaced]
         draw = [*kept, *plan.overrides]
