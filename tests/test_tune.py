@@ -229,7 +229,7 @@ def test_multi_task_on_nominal_keeps_the_references_and_the_nameplate_and_drops_
     nominal = load_scenario("paper_simulation").nominal
     for raw in plan.draw_bases:
         sc = scenario_from_dict(raw)
-        assert sc.plant.faults == () or not sc.plant.faults
+        assert not sc.plant.faults
         assert sc.plant.friction.model == "tustin" and sc.plant.friction.coulomb == nominal.friction.coulomb
         assert sc.plant.load_inertia == nominal.load_inertia and sc.plant.motors.spread is None
     volt = scenario_from_dict(plan.draw_bases[rec["voltage_drive"]["draw"]])
