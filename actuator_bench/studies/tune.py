@@ -68,6 +68,7 @@ from ..outputs.files import atomic_path, atomic_write_text
 from ..runs.batch import run_batch
 from ..runs.runner import run_scenario
 from ..runs.stop import StopRequest
+from ..runs.suite import TASKS, geo_mean, select_tasks
 from ..runs.sweep import parse_sweep
 
 __all__ = ["ON", "OBJECTIVES", "GEOMEAN", "TUNE_OUTPUTS", "NAMEPLATE_KEYS", "Q90", "TunePlan", "TuneResult", "Trial",
@@ -168,6 +169,16 @@ def nominal_plant(raw: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _trial_mapping(given: Mapping[str, Any], on: str) -> dict[str, Any]:
+    """The mapping a trial starts from: a copy of the resolved scenario mapping ``given``; on ``nominal`` its plant
+    built from its nominal model (:func:`nominal_plant`) and its description saying so."""
+    tuning = copy.deepcopy(dict(given))
+    if on == "nominal":
+        tuning["plant"] = nominal_plant(given)
+        tuning["description"] = f"{given.get('description') or ''} [plant built from the nominal model]".strip()
+    return tuning
+
+
 def _under(key: str, prefix: str) -> bool:
     return key == prefix or key.startswith(prefix + ".")
 
@@ -238,10 +249,8 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
                                 "--on plant")
     sc = load_scenario(source, [*overrides, f"controller.kind={kind}"], (kind,))
     given = parse_yaml(sc.to_yaml())
-    tuning = copy.deepcopy(given)
+    tuning = _trial_mapping(given, on)
     if on == "nominal":
-        tuning["plant"] = nominal_plant(given)
-        tuning["description"] = f"{sc.description} [plant built from the nominal model]".strip()
         try:
             scenario_from_dict(tuning)
         except ScenarioError as exc:
@@ -277,8 +286,6 @@ def plan_tune(source: str | Path, overrides: Sequence[str], kind: str, keys: Seq
 
 def _plan_tasks(plan: TunePlan, source: str, names: str) -> None:
     """Multi-task mode: one draw per distinct simulation the tasks give (the module docstring)."""
-    from ..runs.suite import TASKS, select_tasks
-
     if not names.strip():
         raise ScenarioError("--tasks", names, "all, or comma-separated task names of the suite")
     chosen = tuple(t for t in TASKS if t.scenario == source) if names.strip() == "all" else select_tasks(names)
@@ -311,10 +318,8 @@ def _plan_tasks(plan: TunePlan, source: str, names: str) -> None:
         where = "the plant built from the nominal model" if plan.on == "nominal" else "the scenario's plant"
         try:
             # the task as given (its nameplate may differ from the scenario's: a drive), then its nominal plant
-            raw = parse_yaml(load_scenario(source, [*draw, f"controller.kind={plan.kind}"], (plan.kind,)).to_yaml())
-            if plan.on == "nominal":
-                raw["plant"] = nominal_plant(raw)
-                raw["description"] = f"{raw.get('description') or ''} [plant built from the nominal model]".strip()
+            raw = _trial_mapping(parse_yaml(load_scenario(source, [*draw, f"controller.kind={plan.kind}"],
+                                                          (plan.kind,)).to_yaml()), plan.on)
             sc = scenario_from_dict(raw)
         except ScenarioError as exc:
             raise ScenarioError(exc.key, exc.value, f"{exc.expected} (task {task.name} of --tasks, on {where})") from None
@@ -408,8 +413,9 @@ def _score(plan: TunePlan, number: int, params: dict[str, Any], metrics: list[di
     diverged = any(m.get("status") == "diverged" for m in metrics)
     if plan.objective == "q90":
         value = float(np.percentile(np.array(rms), 100 * Q90)) if all(map(math.isfinite, rms)) else math.inf
-    elif plan.objective == GEOMEAN:
-        value = math.exp(float(np.mean(np.log(rms)))) if all(math.isfinite(v) and v > 0 for v in rms) else math.inf
+    elif plan.objective == GEOMEAN:     # the suite's geo-mean (NaN for a non-finite or zero error: never better)
+        g = geo_mean(rms)
+        value = g if math.isfinite(g) else math.inf
     else:
         value = max(rms)
     status = "diverged" if diverged else "ok" if all(ok) else "unacceptable"
