@@ -28,8 +28,8 @@ Usage::
 
     python scripts/fair_suite.py --trials 24 --seed 0 --jobs 2 --out runs/fair_suite
     python scripts/fair_suite.py --table runs/fair_suite/fair_suite.json      # the tables again
-    python scripts/fair_suite.py --tasks --kinds pd,coulomb_ff,pid,pid_ff,dob,paper_smooth,backlash_servo \
-        --out runs/fair_suite_tasks      # multi-task tuning: each tune over every task of its base (tune --tasks all)
+    python scripts/fair_suite.py --tasks --trials 24 --seed 0 --jobs 2 \
+        --out runs/fair_suite_tasks_all  # multi-task tuning: each tune over every task of its base (tune --tasks all)
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def render(summary: dict[str, Any]) -> str:
         for b in bases:
             best = row["tunes"][b]["best"]
             cells.append("none of the trials acceptable" if best is None else
-                         ", ".join(f"`{p}`={'rule' if v is None else f'{v:.3g}'}" for p, v in best["params"].items())
+                         ", ".join(f"`{p}`={'rule' if v is None else f'{v:.3g}'}" for p, v in sorted(best["params"].items()))
                          + f" ({best['number']})")
         vals.append(f"| `{k}` | " + " | ".join(cells) + " |")
     return "\n".join(rows) + "\n\n" + "\n".join(vals) + f"\n\nranking: {', '.join(summary['ranking'])}"

@@ -27,6 +27,7 @@ from actuator_bench.runs.runner import run_scenario
 from actuator_bench.studies.identify import MEASURED, estimate, experiment_scenario, identify
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from identify_excitation import OFF_NOMINAL  # noqa: E402  (the plant of docs/identification.md's excitation table)
 from identify_study import TRUTH, draw  # noqa: E402
 
 #: (base scenario, tolerance on every estimate): ideal encoders 5 %, the paper_experiment sensors 10 %
@@ -169,6 +170,11 @@ def test_what_the_data_cannot_determine_is_said_and_the_nominal_kept(tmp_path) -
     # what the data do determine still is
     assert ident.coulomb.determined and abs(ident.coulomb.value - 8.0) < 0.1 * 8.0
     assert ident.half_width.determined and abs(ident.half_width.value - 0.01) < 0.1 * 0.01
+    # the stiff contact barely deflects, but its two flanks fix j0: a narrow interval (the regression of C on d
+    # made j0 the ratio K*j0/K of two undetermined numbers: +-0.0115 rad here), and K's interval, unbounded
+    # above, still holds the truth
+    assert ident.half_width.half_width < 0.02 * 0.01 and _inside(ident.half_width, 0.01, widen=0.0)
+    assert ident.stiffness.ci95[0] <= 1.5e6 and ident.stiffness.ci95[1] == math.inf
     from actuator_bench.studies.identified import nominal_section, write_identified
 
     sec = nominal_section(ident, sc)
@@ -269,12 +275,6 @@ def test_an_oscillation_in_which_the_reducer_stops_leaves_the_reducer_inertia_un
                     ("load_inertia", 14.0)):
         e = getattr(ident, name)
         assert e.determined and abs(e.value - v) < 0.1 * v and e.ci95[0] <= v <= e.ci95[1], (name, e, v)
-
-
-#: a plant off the nominal by 10-40 % in every value the experiment measures (the nominal stays as written)
-OFF_NOMINAL = ["plant.friction.coulomb=10.4", "plant.friction.stiction=1.2", "plant.friction.viscous=19.2",
-               "plant.friction.stribeck=7", "plant.load_inertia=14.5", "plant.reducer_inertia=0.011",
-               "plant.backlash.stiffness=7500"]
 
 
 def _inside(e, truth: float, widen: float = 0.5) -> bool:

@@ -33,10 +33,13 @@ What each parameter is estimated from (output shaft; theta_r = theta_motor/gear_
   (the reducer hit the load: a play too narrow for ``gap_amplitude``) or the play is not determined.
 * **backlash** K, j0 (and the encoders' offset delta0): in contact the transmitted torque
   C = J_r*theta_r'' - u + F(w_r) and the measured deflection d = theta_load - theta_r obey
-  C = K*(d - delta0 - j0*sign C). Linear least squares in (K, K*delta0, K*j0) on the samples where
-  |C| is well above its noise floor; cluster-robust covariance with one cluster per contact episode
-  (the residuals within one are strongly correlated), Student's t with (clusters - 1) degrees of
-  freedom. K is not determined when the contact never deflected measurably.
+  C = K*(d - delta0 - j0*sign C), fitted in its compliance form d = delta0 + j0*sign C + C/K: linear
+  least squares in (delta0, j0, 1/K) on the samples where |C| is well above its noise floor (C is known
+  to a small fraction of its range; d moves in contact only by C/K, which on a stiff gear is at the
+  encoders' noise); cluster-robust covariance with one cluster per contact episode (the residuals
+  within one are strongly correlated), Student's t with (clusters - 1) degrees of freedom; K's
+  interval is 1/K's mapped through 1/x. K is not determined when the contact never deflected
+  measurably (1/K's interval reaches 0, or the largest deflection is within 3x the encoders' noise).
 * **load inertia** J_L: over each velocity change between two plateaus, the momentum balance
   J_L*dv_load + J_r*dv_r = integral (u - F(w_r)) dt (0 where the reducer sticks), dv from local
   line fits of both encoders at the two ends. Least squares over the velocity changes, Student's t
@@ -504,8 +507,13 @@ class _Estimator:
             self.stiffness = Estimate(math.nan, (math.nan, math.nan), False, f"stiffness: {why}")
             self.delta0 = 0.0
             return
-        X = np.column_stack([d[idx], -np.ones(idx.size), -s[idx]])
-        y = c_hat[idx]
+        # the compliance form d = delta0 + j0*sign C + C/K, least squares in (delta0, j0, 1/K): its regressor C is
+        # known to a small fraction of its range, while d varies in a contact by only C/K (~1e-5 rad for a stiff
+        # gear, at the encoders' noise). Regressing C on d instead (C = K*(d - delta0 - j0*sign C)) attenuates K
+        # by that noise and makes j0 = (K*j0)/K the ratio of two undetermined numbers on a stiff contact, although
+        # the deflections on the two flanks determine j0 there to a fraction of a percent.
+        X = np.column_stack([np.ones(idx.size), s[idx], c_hat[idx]])
+        y = d[idx]
         coef, *_ = np.linalg.lstsq(X, y, rcond=None)
         r = y - X @ coef
         bread = np.linalg.inv(X.T @ X)
@@ -517,14 +525,15 @@ class _Estimator:
             meat += np.outer(sc_, sc_)
         n, p = idx.size, 3
         cov = bread @ meat @ bread * (G / (G - 1)) * ((n - 1) / (n - p))
-        K, kd0, kj0 = coef
-        gK = np.array([1.0, 0.0, 0.0])
-        gj = np.array([-kj0 / K ** 2, 0.0, 1.0 / K])
-        sdK = math.sqrt(float(gK @ cov @ gK))
-        sdj = math.sqrt(float(gj @ cov @ gj))
-        j0 = kj0 / K
-        self.delta0 = kd0 / K
-        defl = cmax / K if K > 0 else math.nan
+        delta0, j0, h = (float(c) for c in coef)
+        sdj = math.sqrt(float(cov[1, 1]))
+        # K = 1/h; its interval is the compliance's mapped through 1/h (exact for a monotone map), unbounded
+        # above when the compliance's interval reaches 0 (a contact stiffer than the data can tell)
+        h_lo, h_hi = t_interval(h, math.sqrt(float(cov[2, 2])), G - 1)
+        K = 1.0 / h if h > 0.0 else math.inf
+        k_ci = (1.0 / h_hi if h_hi > 0.0 else math.inf, 1.0 / h_lo if h_lo > 0.0 else math.inf)
+        self.delta0 = delta0
+        defl = cmax * max(h, 0.0)  # the largest deflection in contact, cmax/K [rad]
         # the noise of the (low-passed) deflection: its scatter about a straight line over each floating half of a
         # plateau (the load drifts relative to the reducer there, fast in a wide play: a line, not noise)
         resid = []
@@ -540,7 +549,11 @@ class _Estimator:
         self.diag["contact"].update({"delta0": self.delta0, "max_deflection": defl, "deflection_noise": dnoise,
                                      "covariance": cov})
         self.half_width = Estimate(j0, t_interval(j0, sdj, G - 1)).check("half_width")
-        self.stiffness = Estimate(K, t_interval(K, sdK, G - 1)).check("stiffness")
+        if h_lo > 0.0:
+            self.stiffness = Estimate(K, k_ci).check("stiffness")
+        else:
+            self.stiffness = Estimate(K, k_ci, False, f"stiffness: the compliance 1/K's 95 % interval [{h_lo:.3g}, "
+                                      f"{h_hi:.3g}] rad/(N*m) reaches 0: the contact did not deflect measurably")
         if self.stiffness.determined and not defl > 3.0 * dnoise:
             self.stiffness.determined = False
             self.stiffness.reason = (f"stiffness: the contact deflected at most {defl:.3g} rad, within 3x the "
