@@ -186,6 +186,20 @@ def test_what_the_data_cannot_determine_is_said_and_the_nominal_kept(tmp_path) -
     assert "not determined" in py.read_text()
 
 
+@pytest.mark.slow
+def test_a_stiff_gear_gives_the_play_and_no_tight_wrong_stiffness() -> None:
+    # K = 1e6 N*m/rad: ~5e-5 rad of deflection at 50 N*m, half a count of the bench's 16-bit load encoder. The
+    # two flanks still fix j0; K must be covered or said not determined (the regression of C on d reported
+    # K = 2.7e5 [2.0e5, 3.4e5] as determined, j0 1.85 % off outside its interval; docs/identification.md)
+    sc = load_scenario("paper_experiment", ["plant.backlash.stiffness=1e6", "plant.backlash.half_width=0.005"],
+                       kinds=("identification",))
+    ident, _ = identify(sc)
+    assert ident.half_width.determined and _inside(ident.half_width, 0.005, widen=0.0)
+    assert abs(ident.half_width.value - 0.005) < 0.01 * 0.005
+    assert not ident.stiffness.determined or _inside(ident.stiffness, 1e6, widen=0.0)
+    assert ident.stiffness.ci95[0] <= 1e6 <= ident.stiffness.ci95[1]
+
+
 @pytest.mark.parametrize("args, key", [
     (["--set", "controller.kp=3"], "controller.kp"),
     (["--set", "controller.identification.min_velocity=2"], "controller.identification.min_velocity"),
