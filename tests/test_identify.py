@@ -196,8 +196,7 @@ def test_a_stiff_gear_gives_the_play_and_no_tight_wrong_stiffness() -> None:
     ident, _ = identify(sc)
     assert ident.half_width.determined and _inside(ident.half_width, 0.005, widen=0.0)
     assert abs(ident.half_width.value - 0.005) < 0.01 * 0.005
-    assert not ident.stiffness.determined or _inside(ident.stiffness, 1e6, widen=0.0)
-    assert ident.stiffness.ci95[0] <= 1e6 <= ident.stiffness.ci95[1]
+    assert ident.stiffness.ci95[0] <= 1e6 <= ident.stiffness.ci95[1]      # determined or not, never a wrong interval
 
 
 @pytest.mark.parametrize("args, key", [
